@@ -1,0 +1,83 @@
+"""Built-in environment maps, selected by name (``builtin:NAME`` on the command line).
+
+Each entry of :data:`BUILTIN_MAPS` is a function of keyword parameters returning an
+:class:`~shref.envmap.base.EnvMap`. All radiance is linear Rec.709, world frame Mitsuba's
+(+Y up).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ShrefInputError
+from .analytic import AnalyticEnvMap
+
+__all__ = ["BUILTIN_MAPS", "builtin_envmap", "constant_map", "polynomial_map"]
+
+
+def constant_map(*, radiance=(1.0, 1.0, 1.0)) -> AnalyticEnvMap:
+    """L(ω) = radiance for every direction; irradiance E = π·radiance at every normal."""
+    rgb = np.broadcast_to(np.asarray(radiance, dtype=np.float64), (3,)).copy()
+
+    def exact(order: int) -> np.ndarray:
+        out = np.zeros(((order + 1) ** 2, 3))
+        out[0] = rgb * math.sqrt(4.0 * math.pi)
+        return out
+
+    return AnalyticEnvMap(lambda d: np.broadcast_to(rgb, d.shape).copy(), band_limit=0,
+                          exact_coefficients=exact, name="constant",
+                          source=f"builtin:constant radiance={rgb.tolist()}",
+                          parameters={"radiance": rgb.tolist()})
+
+
+#: Default coefficients of :func:`polynomial_map`: positive everywhere (a - |b| - ‖C‖ > 0).
+_POLY_A = np.array([1.0, 0.9, 0.8])
+_POLY_B = np.array([[0.3, 0.1, -0.2], [0.5, 0.4, 0.3], [-0.1, 0.2, 0.1]])  # rows: x, y, z
+_POLY_C = np.array(
+    [
+        [[0.2, 0.1, 0.0], [0.05, 0.0, 0.1], [0.0, -0.05, 0.0]],
+        [[0.05, 0.0, 0.1], [-0.1, 0.2, 0.0], [0.1, 0.0, 0.05]],
+        [[0.0, -0.05, 0.0], [0.1, 0.0, 0.05], [0.1, 0.1, -0.15]],
+    ]
+)  # C[i, j, channel], symmetric in (i, j)
+
+
+def polynomial_map(*, a=None, b=None, c=None) -> AnalyticEnvMap:
+    """L(ω) = a + b·ω + ωᵀCω per channel: band-limited to order 2.
+
+    Its irradiance is E(n) = πa + (2π/3) b·n + (π/4)(tr C + nᵀCn), exact at every order
+    >= 2. ``a`` has shape (3,), ``b`` (3 directions, 3 channels), ``c`` (3, 3, 3 channels).
+    """
+    a = _POLY_A if a is None else np.asarray(a, dtype=np.float64)
+    b = _POLY_B if b is None else np.asarray(b, dtype=np.float64)
+    c = _POLY_C if c is None else np.asarray(c, dtype=np.float64)
+    if a.shape != (3,) or b.shape != (3, 3) or c.shape != (3, 3, 3):
+        raise ValueError("polynomial_map needs a (3,), b (3, 3), c (3, 3, 3)")
+    c = 0.5 * (c + c.transpose(1, 0, 2))
+
+    def f(d):
+        return a + d @ b + np.einsum("ni,ijc,nj->nc", d, c, d)
+
+    return AnalyticEnvMap(f, band_limit=2, name="polynomial",
+                          source="builtin:polynomial a + b.w + w^T C w",
+                          parameters={"a": a.tolist(), "b": b.tolist(), "c": c.tolist()})
+
+
+#: name -> factory(**params) -> EnvMap
+BUILTIN_MAPS = {"constant": constant_map, "polynomial": polynomial_map}
+
+
+def builtin_envmap(name: str, **params):
+    """Build the built-in map ``name`` (see :data:`BUILTIN_MAPS`) with keyword parameters."""
+    try:
+        factory = BUILTIN_MAPS[name]
+    except KeyError:
+        raise ShrefInputError(
+            f"unknown built-in map {name!r}; choose one of {', '.join(sorted(BUILTIN_MAPS))}"
+        ) from None
+    try:
+        return factory(**params)
+    except TypeError as exc:
+        raise ShrefInputError(f"bad parameters for built-in map {name!r}: {exc}") from None

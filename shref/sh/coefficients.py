@@ -1,0 +1,215 @@
+"""SH coefficients that carry their convention, and their JSON file format.
+
+shref's own convention, written into every coefficients JSON under ``"convention"``:
+
+* ``basis``: real spherical harmonics, orthonormal (∫ Y² dΩ = 1), Condon–Shortley phase
+  included (identical to ``drjit.sh_eval``); index ``l (l + 1) + m``;
+* ``world_to_basis``: a 3x3 matrix F; the basis is evaluated at ``F @ n`` for a world
+  direction n in **Mitsuba's world frame** (shref's projections give F = identity, so the
+  basis' polar axis is world +Z, while Mitsuba's "up" for environment maps is +Y);
+* ``quantity``: what Σ c_k Y_k returns: ``"radiance"`` L (W sr⁻¹ m⁻² per channel,
+  as in the map), ``"irradiance"`` E = ∫ L max(0, n·ω) dω, or ``"exitant"`` E/π;
+* ``folded_constants``: ``"none"`` (no Â_l, no π, no basis constants folded in);
+* channels: linear Rec.709 RGB (Mitsuba's rgb variants).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._atomic import atomic_write_text
+from ..errors import ShrefInputError
+from .basis import coefficient_count, order_from_count
+from .irradiance import QUANTITIES, convolve_cosine, evaluate
+
+__all__ = ["SHCoefficients", "load_coefficients", "SHREF_CONVENTION", "FORMAT_ID"]
+
+FORMAT_ID = "shref.sh-coefficients/1"
+
+SHREF_CONVENTION: dict[str, Any] = {
+    "name": "shref",
+    "basis": "real spherical harmonics",
+    "normalisation": "orthonormal: integral of Y_lm^2 over the sphere is 1",
+    "condon_shortley_phase": True,
+    "index": "l*(l+1)+m, m=-l..l",
+    "real_form": "Y_l0=p_l0; Y_lm=sqrt2 p_lm cos(m phi), Y_l,-m=sqrt2 p_lm sin(m phi), m>0",
+    "polar_axis": "+z of world_to_basis @ n",
+    "world_frame": "Mitsuba 3 world frame (environment maps have +Y up)",
+    "folded_constants": "none",
+    "channels": ["R", "G", "B"],
+    "colour_space": "linear Rec.709 (sRGB primaries, D65), as Mitsuba's rgb variants",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class SHCoefficients:
+    """SH coefficients with their convention.
+
+    Attributes
+    ----------
+    coefficients
+        float64 array ((order+1)², 3), shref's basis (see the module docstring).
+    quantity
+        ``"radiance"``, ``"irradiance"`` or ``"exitant"`` (E/π).
+    world_to_basis
+        3x3 matrix F: the basis is evaluated at F @ n for a Mitsuba world direction n.
+    standard_error
+        Per-coefficient standard error (Monte Carlo projection), same shape, or None.
+    provenance
+        Free-form facts: method, envmap, window, samples, seed, ...
+    """
+
+    coefficients: np.ndarray
+    quantity: str = "radiance"
+    world_to_basis: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(3))
+    standard_error: np.ndarray | None = None
+    provenance: dict = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self):
+        c = np.array(self.coefficients, dtype=np.float64)
+        if c.ndim != 2 or c.shape[1] != 3:
+            raise ValueError(f"coefficients must have shape ((L+1)^2, 3), got {c.shape}")
+        order_from_count(c.shape[0])
+        if self.quantity not in QUANTITIES:
+            raise ValueError(f"quantity must be one of {QUANTITIES}, got {self.quantity!r}")
+        f = np.array(self.world_to_basis, dtype=np.float64)
+        if f.shape != (3, 3) or not np.allclose(f @ f.T, np.eye(3), atol=1e-6):
+            raise ValueError("world_to_basis must be an orthogonal 3x3 matrix")
+        c.setflags(write=False)
+        f.setflags(write=False)
+        object.__setattr__(self, "coefficients", c)
+        object.__setattr__(self, "world_to_basis", f)
+        if self.standard_error is not None:
+            se = np.array(self.standard_error, dtype=np.float64)
+            if se.shape != c.shape:
+                raise ValueError("standard_error must have the shape of coefficients")
+            se.setflags(write=False)
+            object.__setattr__(self, "standard_error", se)
+
+    @property
+    def order(self) -> int:
+        """Highest band L."""
+        return order_from_count(self.coefficients.shape[0])
+
+    def truncated(self, order: int) -> SHCoefficients:
+        """The same expansion cut to bands 0..order (order <= self.order)."""
+        if not 0 <= order <= self.order:
+            raise ValueError(f"cannot truncate order {self.order} to {order}")
+        k = coefficient_count(order)
+        se = None if self.standard_error is None else self.standard_error[:k]
+        return dataclasses.replace(self, coefficients=self.coefficients[:k], standard_error=se)
+
+    def converted(self, quantity: str) -> SHCoefficients:
+        """Convert radiance coefficients to ``"irradiance"`` (× Â_l) or ``"exitant"`` (× Â_l/π)."""
+        if quantity == self.quantity:
+            return self
+        if self.quantity != "radiance":
+            raise ValueError(f"only radiance coefficients can be convolved, not {self.quantity}")
+        c = convolve_cosine(self.coefficients, divide_by_pi=(quantity == "exitant"))
+        se = None
+        if self.standard_error is not None:
+            se = np.abs(convolve_cosine(self.standard_error, divide_by_pi=(quantity == "exitant")))
+        return dataclasses.replace(self, coefficients=c, quantity=quantity, standard_error=se)
+
+    def evaluate(self, directions: np.ndarray) -> np.ndarray:
+        """Σ c_k Y_k(F d) at world directions (N, 3): the stored quantity, (N, 3)."""
+        return evaluate(self.coefficients, directions, self.world_to_basis)
+
+    def irradiance(self, normals: np.ndarray, *, divide_by_pi: bool = False) -> np.ndarray:
+        """E(n) (or E/π) at world normals (N, 3) from radiance coefficients."""
+        return self.converted("exitant" if divide_by_pi else "irradiance").evaluate(normals)
+
+    # -- JSON ---------------------------------------------------------------------------
+    def to_json_dict(self) -> dict:
+        """The JSON document (see :data:`FORMAT_ID`); everything needed to use it without shref."""
+        from .. import __version__
+
+        doc = {
+            "format": FORMAT_ID,
+            "shref_version": __version__,
+            "order": self.order,
+            "quantity": self.quantity,
+            "convention": {**SHREF_CONVENTION, "world_to_basis": self.world_to_basis.tolist()},
+            "coefficients": self.coefficients.tolist(),
+        }
+        if self.standard_error is not None:
+            doc["standard_error"] = self.standard_error.tolist()
+        if self.provenance:
+            doc["provenance"] = self.provenance
+        return doc
+
+    def save(self, path: str | PathLike) -> Path:
+        """Write the JSON document atomically to ``path``."""
+        text = json.dumps(self.to_json_dict(), indent=1, allow_nan=False)
+        return atomic_write_text(path, text + "\n")
+
+    @classmethod
+    def from_json_dict(cls, doc: Any, *, path: str | PathLike | None = None) -> SHCoefficients:
+        """Parse a document written by :meth:`save`; ``ShrefInputError`` naming what is wrong."""
+
+        def bad(msg: str) -> ShrefInputError:
+            return ShrefInputError(f"not a valid shref coefficients file: {msg}", path)
+
+        if not isinstance(doc, dict):
+            raise bad("top level must be a JSON object")
+        if doc.get("format") != FORMAT_ID:
+            raise bad(f"'format' must be {FORMAT_ID!r}, got {doc.get('format')!r}")
+        try:
+            c = np.array(doc["coefficients"], dtype=np.float64)
+        except KeyError:
+            raise bad("missing 'coefficients'") from None
+        except (TypeError, ValueError) as exc:
+            raise bad(f"'coefficients' must be a list of [r, g, b] numbers ({exc})") from None
+        if c.ndim != 2 or c.shape[1] != 3:
+            raise bad(f"'coefficients' must be a list of [r, g, b] triples, got shape {c.shape}")
+        n = c.shape[0]
+        if n == 0 or math.isqrt(n) ** 2 != n:
+            raise bad(f"{n} coefficients is not (order+1)^2 for any order")
+        if "order" in doc and doc["order"] != math.isqrt(n) - 1:
+            raise bad(f"'order' is {doc['order']!r} but there are {n} coefficients")
+        if not np.all(np.isfinite(c)):
+            raise bad("coefficients contain NaN or infinity")
+        conv = doc.get("convention", {})
+        if not isinstance(conv, dict):
+            raise bad("'convention' must be an object")
+        for key in ("condon_shortley_phase", "folded_constants"):
+            if key in conv and conv[key] != SHREF_CONVENTION[key]:
+                raise bad(
+                    f"convention {key}={conv[key]!r} is not shref's; use `shref import` "
+                    "with --convention to read other conventions"
+                )
+        try:
+            frame = np.array(conv.get("world_to_basis", np.eye(3)), dtype=np.float64)
+            se = doc.get("standard_error")
+            return cls(
+                coefficients=c,
+                quantity=doc.get("quantity", "radiance"),
+                world_to_basis=frame,
+                standard_error=None if se is None else np.array(se, dtype=np.float64),
+                provenance=doc.get("provenance", {}) or {},
+            )
+        except (TypeError, ValueError) as exc:
+            raise bad(str(exc)) from None
+
+
+def load_coefficients(path: str | PathLike) -> SHCoefficients:
+    """Read a coefficients JSON written by :meth:`SHCoefficients.save`."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ShrefInputError("no such file", p) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ShrefInputError(f"cannot read: {exc}", p) from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ShrefInputError(f"invalid JSON at line {exc.lineno}: {exc.msg}", p) from None
+    return SHCoefficients.from_json_dict(doc, path=p)
