@@ -1,0 +1,64 @@
+"""The ``shref`` command: argument parsing and exit codes only.
+
+Exit codes: 0 success, 1 a check failed (gates, recommendations), 2 bad input or usage,
+3 no usable compute backend. Each subcommand lives in its own module with
+``add_parser(subparsers)`` and ``run(args) -> int`` and calls the Python API.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+__all__ = ["main", "COMMANDS"]
+
+#: subcommand name -> module (relative to shref.cli)
+COMMANDS = {
+    "project": ".project",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # usage errors: exit 2 with one clear line
+        self.print_usage(sys.stderr)
+        self.exit(2, f"shref: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+
+    parser = _Parser(prog="shref", description="Reference validator for SH diffuse lighting.")
+    parser.add_argument("--version", action="version", version=f"shref {__version__}")
+    parser.add_argument("--variant", help="Mitsuba variant: cuda_ad_rgb, llvm_ad_rgb or "
+                        "scalar_rgb (default: SHREF_VARIANT, else the fastest usable)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for name, module in COMMANDS.items():
+        importlib.import_module(module, __name__).add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``shref`` console script; returns the exit code."""
+    from .._backend import BackendError, select_variant
+    from ..errors import ShrefInputError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        select_variant(args.variant)
+        return int(args.handler(args) or 0)
+    except ShrefInputError as exc:
+        print(f"shref: error: {exc}", file=sys.stderr)
+        return 2
+    except BackendError as exc:
+        print(f"shref: backend error: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print("shref: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""Options shared by several subcommands (map loading, orders)."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..errors import ShrefInputError
+
+__all__ = ["add_envmap_options", "envmap_from_args", "parse_orders"]
+
+
+def add_envmap_options(parser: argparse.ArgumentParser) -> None:
+    """--layout, --rows, --nonfinite, --negative for commands that read a map."""
+    g = parser.add_argument_group("environment map")
+    g.add_argument("--layout", default="auto", help="map layout (default: auto-detect)")
+    g.add_argument("--rows", choices=("poles", "centres"), default=None,
+                   help="lat-long row placement: poles (Mitsuba, default) or pixel centres")
+    g.add_argument("--nonfinite", choices=("error", "zero"), default=None,
+                   help="NaN/Inf texels: error (default) or replace by zero")
+    g.add_argument("--negative", choices=("error", "clamp", "keep"), default=None,
+                   help="negative texels: error (default), clamp to zero, or keep")
+
+
+def envmap_from_args(spec: str, args: argparse.Namespace):
+    """Load ``spec`` with the options given on the command line."""
+    from ..envmap import load_envmap
+
+    options = {k: getattr(args, k) for k in ("rows", "nonfinite", "negative")
+               if getattr(args, k, None) is not None}
+    return load_envmap(spec, layout=getattr(args, "layout", "auto"), **options)
+
+
+def parse_orders(text: str) -> list[int]:
+    """'0-8', '2', '0,2,4' or '0-4,8' -> sorted list of orders; ShrefInputError if malformed."""
+    orders: set[int] = set()
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if "-" in part:
+                lo, hi = (int(x) for x in part.split("-", 1))
+                if lo > hi:
+                    raise ValueError
+                orders.update(range(lo, hi + 1))
+            else:
+                orders.add(int(part))
+    except ValueError:
+        raise ShrefInputError(
+            f"orders {text!r} not understood; write e.g. '0-8', '2' or '0,2,4'"
+        ) from None
+    if not orders or min(orders) < 0:
+        raise ShrefInputError(f"orders {text!r} must be non-negative integers")
+    return sorted(orders)

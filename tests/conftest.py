@@ -1,0 +1,55 @@
+"""Shared fixtures: Mitsuba variants that skip missing backends, and ../shared/data."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+import shref  # noqa: F401  (configures libLLVM before drjit is imported)
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = Path(os.environ.get("SHREF_SHARED_DATA", REPO.parent / "shared" / "data"))
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """The real HDR maps of ../shared/data (see its MANIFEST.md); skip when absent."""
+    if not (SHARED_DATA / "MANIFEST.md").is_file():
+        pytest.skip(f"real maps not available: {SHARED_DATA} is absent (as in a user's clone)")
+    return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def llvm_variant() -> str:
+    """Activate llvm_ad_rgb, or skip with the reason."""
+    from shref._backend import BackendError, select_variant
+
+    try:
+        return select_variant("llvm_ad_rgb")
+    except BackendError as exc:
+        pytest.skip(f"llvm_ad_rgb unavailable: {exc}")
+
+
+@pytest.fixture(scope="session")
+def cuda_variant() -> str:
+    """Activate cuda_ad_rgb, or skip with the reason (no GPU on CI machines)."""
+    import drjit as dr
+
+    if not dr.has_backend(dr.JitBackend.CUDA):
+        pytest.skip("cuda_ad_rgb unavailable: no CUDA device or driver on this machine")
+    from shref._backend import select_variant
+
+    return select_variant("cuda_ad_rgb")
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _default_variant():
+    """Tests compute with llvm_ad_rgb unless they ask for another variant."""
+    from shref._backend import BackendError, select_variant
+
+    try:
+        select_variant(os.environ.get("SHREF_VARIANT", "llvm_ad_rgb"))
+    except BackendError:
+        pass
