@@ -122,10 +122,8 @@ def configure_llvm() -> str | None:
     raised by :func:`select_variant` when the LLVM variant is actually needed.
     """
     global _chosen_llvm
-    if "drjit" in sys.modules and _chosen_llvm is None:
-        # Someone imported drjit first: we cannot change its choice any more.
-        _chosen_llvm = os.environ.get("DRJIT_LIBLLVM_PATH")
-        return _chosen_llvm
+    # If drjit was imported first, setting the variable still works as long as its LLVM
+    # backend has not been initialised yet (that happens on first use).
     try:
         _chosen_llvm = llvm_library()
     except BackendError:

@@ -1,0 +1,74 @@
+"""Coefficients JSON: round trip, self-describing convention, clear errors on bad files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import shref
+from shref.errors import ShrefInputError
+from shref.sh.coefficients import FORMAT_ID, SHCoefficients, load_coefficients
+
+
+def test_round_trip_is_exact(tmp_path):
+    c = np.random.default_rng(0).normal(size=(16, 3))
+    sh = SHCoefficients(c, standard_error=np.abs(c) * 0.01, provenance={"method": "test"})
+    path = sh.save(tmp_path / "c.json")
+    back = load_coefficients(path)
+    assert np.array_equal(back.coefficients, c)  # JSON floats round-trip float64 exactly
+    assert np.array_equal(back.standard_error, sh.standard_error)
+    assert back.provenance == {"method": "test"}
+
+
+def test_json_states_the_convention(tmp_path):
+    doc = json.loads(shref.project(shref.load_envmap("builtin:constant"), 2)
+                     .save(tmp_path / "c.json").read_text())
+    assert doc["format"] == FORMAT_ID and doc["order"] == 2 and doc["quantity"] == "radiance"
+    conv = doc["convention"]
+    assert conv["condon_shortley_phase"] is True
+    assert conv["index"].startswith("l*(l+1)+m")
+    assert conv["world_to_basis"] == np.eye(3).tolist()
+    assert conv["folded_constants"] == "none"
+    assert len(doc["coefficients"]) == 9
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("{", "invalid JSON"),
+        ("[]", "JSON object"),
+        (json.dumps({"format": "other"}), "'format'"),
+        (json.dumps({"format": FORMAT_ID}), "missing 'coefficients'"),
+        (json.dumps({"format": FORMAT_ID, "coefficients": [[1, 2, 3]] * 5}), "not \\(order\\+1\\)"),
+        (json.dumps({"format": FORMAT_ID, "coefficients": [[1, 2]] * 4}), "triples"),
+        (json.dumps({"format": FORMAT_ID, "order": 2, "coefficients": [[1, 2, 3]] * 4}),
+         "'order' is 2"),
+        (json.dumps({"format": FORMAT_ID, "coefficients": [["a", 2, 3]]}), "numbers"),
+        (json.dumps({"format": FORMAT_ID, "coefficients": [[1, 2, 3]],
+                     "convention": {"condon_shortley_phase": False}}), "shref import"),
+    ],
+)
+def test_bad_files_name_the_problem(tmp_path, content, message):
+    p = tmp_path / "bad.json"
+    p.write_text(content)
+    with pytest.raises(ShrefInputError, match=message) as info:
+        load_coefficients(p)
+    assert str(p) in str(info.value)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ShrefInputError, match="no such file"):
+        load_coefficients(tmp_path / "nope.json")
+
+
+def test_truncate_and_convert():
+    env = shref.load_envmap("builtin:polynomial")
+    sh = shref.project(env, 6)
+    assert np.array_equal(sh.truncated(2).coefficients, sh.coefficients[:9])
+    n = np.array([[0.0, 0.0, 1.0]])
+    e = sh.irradiance(n)
+    np.testing.assert_allclose(sh.converted("exitant").evaluate(n), e / np.pi, rtol=1e-14)
+    with pytest.raises(ValueError, match="only radiance"):
+        sh.converted("irradiance").converted("exitant")
