@@ -196,7 +196,9 @@ def array_namespace(variant: str | None = None):
         import drjit.cuda as ns
     else:
         if _chosen_llvm is None:
-            raise BackendError(f"shref's kernels need Dr.Jit's LLVM or CUDA backend; {_INSTALL_HINT}")
+            raise BackendError(
+                f"shref's kernels need Dr.Jit's LLVM or CUDA backend; {_INSTALL_HINT}"
+            )
         import drjit.llvm as ns
     return ns
 

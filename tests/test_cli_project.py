@@ -25,7 +25,8 @@ def test_project_builtin(tmp_path, capsys):
         (["project", "builtin:constant", "--order", "-1"], "must be >= 0"),
         (["project", "builtin:constant", "--order", "100000"], "limit"),
         (["project", "builtin:nonesuch", "--order", "2"], "unknown built-in"),
-        (["project", "builtin:constant", "--order", "2", "--method", "magic"], "unknown projection"),
+        (["project", "builtin:constant", "--order", "2", "--method", "magic"],
+         "unknown projection"),
     ],
 )
 def test_bad_input_exits_2(tmp_path, capsys, argv, message):

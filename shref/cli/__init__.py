@@ -34,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "scalar_rgb (default: SHREF_VARIANT, else the fastest usable)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for name, module in COMMANDS.items():
+    for module in COMMANDS.values():
         importlib.import_module(module, __name__).add_parser(sub)
     return parser
 

@@ -52,7 +52,7 @@ def order_from_count(count: int) -> int:
     return order
 
 
-def sh_index(l: int, m: int) -> int:  # noqa: E741 - l is the standard name of the band
+def sh_index(l: int, m: int) -> int:
     """Index ``l (l + 1) + m`` of coefficient (l, m)."""
     return l * (l + 1) + m
 
@@ -67,7 +67,7 @@ def _recurrence_constants(order: int):
     a = np.zeros((order + 1, order + 1))
     b = np.zeros((order + 1, order + 1))
     for m in range(order + 1):
-        for l in range(m + 2, order + 1):  # noqa: E741
+        for l in range(m + 2, order + 1):
             a[l, m] = math.sqrt((4 * l * l - 1) / (l * l - m * m))
             b[l, m] = math.sqrt(((l - 1) ** 2 - m * m) / (4 * (l - 1) ** 2 - 1))
     return a, b
@@ -89,7 +89,7 @@ def legendre_scaled(z: np.ndarray, order: int) -> np.ndarray:
         out[..., m, m] = diag
         if m + 1 <= order:
             out[..., m + 1, m] = math.sqrt(2 * m + 3) * z * diag
-        for l in range(m + 2, order + 1):  # noqa: E741
+        for l in range(m + 2, order + 1):
             out[..., l, m] = a[l, m] * (z * out[..., l - 1, m] - b[l, m] * out[..., l - 2, m])
     return out
 
@@ -127,7 +127,7 @@ def real_sh(directions: np.ndarray, order: int) -> np.ndarray:
     for m in range(order + 1):
         if m > 0:
             c, s = c * x - s * y, c * y + s * x
-        for l in range(m, order + 1):  # noqa: E741
+        for l in range(m, order + 1):
             if m == 0:
                 out[..., sh_index(l, 0)] = q[..., l, 0]
             else:
@@ -157,7 +157,7 @@ def real_sh_drjit(x, y, z, order: int) -> list:
             c, s = c * x - s * y, c * y + s * x
         q_prev2 = None
         q_prev = z * 0.0 + diag
-        for l in range(m, order + 1):  # noqa: E741
+        for l in range(m, order + 1):
             if l == m:
                 q = q_prev
             elif l == m + 1:

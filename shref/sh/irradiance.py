@@ -34,7 +34,7 @@ QUANTITIES = ("radiance", "irradiance", "exitant")
 def cosine_lobe_coefficients(order: int) -> np.ndarray:
     """Â_l for l = 0..order (the clamped-cosine kernel's zonal factors incl. 4π/(2l+1))."""
     out = np.zeros(order + 1)
-    for l in range(order + 1):  # noqa: E741
+    for l in range(order + 1):
         if l == 0:
             out[l] = math.pi
         elif l == 1:

@@ -177,7 +177,7 @@ def project_latlong_polar(data: np.ndarray, order: int, *, backend: str = "drjit
     cos_int = np.einsum("ilm,imc->lmc", wt, cos_s) * factor[None, :, None]
     sin_int = np.einsum("ilm,imc->lmc", wt, sin_s) * factor[None, :, None]
     out = np.zeros((coefficient_count(order), data.shape[2]))
-    for l in range(order + 1):  # noqa: E741
+    for l in range(order + 1):
         out[sh_index(l, 0)] = cos_int[l, 0]
         for mm in range(1, l + 1):
             out[sh_index(l, mm)] = cos_int[l, mm]

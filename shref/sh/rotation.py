@@ -48,7 +48,7 @@ def rotation_blocks(q: np.ndarray, order: int) -> np.ndarray:
     bq = real_sh(d @ q.T, order)
     k = coefficient_count(order)
     out = np.zeros((k, k))
-    for l in range(order + 1):  # noqa: E741
+    for l in range(order + 1):
         sl = slice(l * l, (l + 1) ** 2)
         out[sl, sl] = (bq[:, sl] * w[:, None]).T @ b[:, sl]
     return out

@@ -24,7 +24,7 @@ def _scipy_real_sh(d: np.ndarray, order: int) -> np.ndarray:
     theta = np.arccos(np.clip(d[:, 2], -1, 1))
     phi = np.arctan2(d[:, 1], d[:, 0])
     out = np.empty((d.shape[0], coefficient_count(order)))
-    for l in range(order + 1):  # noqa: E741
+    for l in range(order + 1):
         for m in range(-l, l + 1):
             y = sph_harm_y(l, abs(m), theta, phi)
             if m == 0:
@@ -64,7 +64,7 @@ def test_poles_have_only_zonal_terms():
     off = np.delete(y, zonal, axis=1)
     assert np.abs(off).max() == 0.0
     # Y_l0(±z) = ±^l sqrt((2l+1)/4π) exactly (closed form of P_l(±1)).
-    l = np.arange(17)  # noqa: E741
+    l = np.arange(17)
     np.testing.assert_allclose(y[0, zonal], np.sqrt((2 * l + 1) / (4 * np.pi)), rtol=1e-13)
     np.testing.assert_allclose(y[1, zonal], (-1.0) ** l * np.sqrt((2 * l + 1) / (4 * np.pi)),
                                rtol=1e-13)

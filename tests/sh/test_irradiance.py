@@ -20,7 +20,7 @@ def test_known_values():
 
 
 @pytest.mark.parametrize("l", range(0, 21))
-def test_against_numerical_quadrature(l):  # noqa: E741
+def test_against_numerical_quadrature(l):
     """Â_l = 2π ∫_0^1 x P_l(x) dx (Funk–Hecke with the clamped cosine max(0, x))."""
     value, err = quad(lambda x: x * eval_legendre(l, x), 0.0, 1.0, epsabs=1e-14, limit=200)
     # quad's own error estimate plus float64 rounding of O(1) values.
