@@ -19,8 +19,11 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    from .. import limits
     from ..sh import project
 
+    if args.samples is not None:
+        limits.check_samples(args.samples)
     env = envmap_from_args(args.envmap, args)
     sh = project(env, args.order, method=args.method, samples=args.samples, seed=args.seed,
                  window=args.window)

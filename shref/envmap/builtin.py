@@ -79,5 +79,5 @@ def builtin_envmap(name: str, **params):
         ) from None
     try:
         return factory(**params)
-    except TypeError as exc:
+    except (TypeError, ValueError) as exc:  # unknown keyword, wrong shape, not a number
         raise ShrefInputError(f"bad parameters for built-in map {name!r}: {exc}") from None

@@ -15,6 +15,7 @@ import numpy as np
 
 from .._atomic import atomic_path
 from ..errors import ShrefInputError
+from .headers import EXR_MAGIC, check_header
 
 __all__ = ["Image", "read_image", "write_exr", "IMAGE_SUFFIXES"]
 
@@ -53,30 +54,38 @@ def _read_exr(path: Path) -> Image:
         channels = f.channels()
     except Exception as exc:  # the bindings raise RuntimeError/ValueError/... on bad files
         raise ShrefInputError(f"cannot decode OpenEXR file: {exc}", path) from None
-    if "RGB" in channels or "RGBA" in channels:
-        px = channels.get("RGBA", channels.get("RGB")).pixels
-    elif all(c in channels for c in "RGB"):
-        px = np.stack([channels[c].pixels for c in "RGB"], axis=-1)
-    elif "Y" in channels:
-        y = channels["Y"].pixels
-        px = np.stack([y, y, y], axis=-1)
-    else:
-        raise ShrefInputError(
-            f"OpenEXR file has no R, G, B (or Y) channels; it has {sorted(channels)}", path
-        )
-    px = np.asarray(px)
-    if px.dtype.kind not in "fu":
-        raise ShrefInputError(f"unsupported OpenEXR pixel type {px.dtype}", path)
+    try:
+        if "RGB" in channels or "RGBA" in channels:
+            px = channels.get("RGBA", channels.get("RGB")).pixels
+        elif all(c in channels for c in "RGB"):
+            px = np.stack([channels[c].pixels for c in "RGB"], axis=-1)
+        elif "Y" in channels:
+            y = channels["Y"].pixels
+            px = np.stack([y, y, y], axis=-1)
+        else:
+            raise ShrefInputError(
+                f"OpenEXR file has no R, G, B (or Y) channels; it has {sorted(channels)}", path
+            )
+        px = np.asarray(px)
+    except (ValueError, TypeError, AttributeError) as exc:  # e.g. subsampled channels
+        raise ShrefInputError(f"cannot assemble RGB from the OpenEXR channels: {exc}",
+                              path) from None
+    if px.dtype.kind not in "fu" or px.ndim != 3:
+        raise ShrefInputError(f"unsupported OpenEXR pixels: {px.dtype} {px.shape}", path)
     envmap = header.get("envmap")
     env = None
     if envmap is not None:
         env = {"ENVMAP_LATLONG": "latlong", "ENVMAP_CUBE": "cube"}.get(str(envmap).split(".")[-1])
     chrom = header.get("chromaticities")
     attrs = {}
-    if "shref_to_world" in header:
-        attrs["shref_to_world"] = np.asarray(header["shref_to_world"], dtype=np.float64)
-    return Image(path, px.astype(np.float32), env, tuple(chrom) if chrom is not None else None,
-                 attrs)
+    try:
+        if chrom is not None:
+            chrom = tuple(float(x) for x in chrom)
+        if "shref_to_world" in header:
+            attrs["shref_to_world"] = np.asarray(header["shref_to_world"], dtype=np.float64)
+    except (ValueError, TypeError) as exc:
+        raise ShrefInputError(f"malformed OpenEXR attribute: {exc}", path) from None
+    return Image(path, px.astype(np.float32), env, chrom, attrs)
 
 
 def _read_bitmap(path: Path) -> Image:
@@ -101,7 +110,9 @@ def read_image(path: str | PathLike) -> Image:
     Raises
     ------
     ShrefInputError
-        Missing, unreadable, truncated or corrupt file, or an unsupported format.
+        Missing, unreadable, truncated or corrupt file, an unsupported format, or a header
+        whose dimensions are zero or exceed :func:`shref.limits.check_texels`'s cap
+        (checked before decoding, see :mod:`shref.envmap.headers`).
     """
     p = Path(path)
     if not p.exists():
@@ -111,11 +122,14 @@ def read_image(path: str | PathLike) -> Image:
     try:
         with open(p, "rb") as fh:
             magic = fh.read(16)
+        size = p.stat().st_size
+        if len(magic) == 0:
+            raise ShrefInputError("file is empty", p)
+        # dimensions are checked before any native decoder allocates (see .headers)
+        check_header(p, magic, size)
     except OSError as exc:
         raise ShrefInputError(f"cannot read: {exc.strerror}", p) from None
-    if len(magic) == 0:
-        raise ShrefInputError("file is empty", p)
-    if magic[:4] == b"\x76\x2f\x31\x01":
+    if magic[:4] == EXR_MAGIC:
         image = _read_exr(p)
     elif magic.startswith(b"#?RADIANCE") or magic.startswith(b"#?RGBE"):
         image = _read_bitmap(p)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from os import PathLike
 from pathlib import Path
 
@@ -51,9 +52,12 @@ def _parse_builtin(spec: str) -> tuple[str, dict]:
         parts = value.split(",")
         try:
             nums = [float(p) for p in parts]
-            params[key] = nums[0] if len(nums) == 1 else nums
         except ValueError:
             params[key] = value
+            continue
+        if not all(math.isfinite(x) for x in nums):
+            raise ShrefInputError(f"built-in parameter {key}={value!r} must be finite", spec)
+        params[key] = nums[0] if len(nums) == 1 else nums
     return name, params
 
 
@@ -79,7 +83,10 @@ def load_envmap(path: str | PathLike, layout: str = "auto", **options) -> EnvMap
     spec = str(path)
     if spec.startswith(BUILTIN_PREFIX):
         name, params = _parse_builtin(spec)
-        return builtin_envmap(name, **params, **options)
+        try:
+            return builtin_envmap(name, **{**params, **options})
+        except ShrefInputError as exc:  # name the spec as the file at fault
+            raise ShrefInputError(exc.problem, exc.path or spec) from None
     if layout != "auto" and layout not in LAYOUTS:
         raise ShrefInputError(
             f"unknown layout {layout!r}; choose 'auto' or one of {', '.join(LAYOUTS)}", spec

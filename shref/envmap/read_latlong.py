@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import limits
 from ..errors import ShrefInputError
 from .latlong import LatLongEnvMap
 from .validate import check_texels
@@ -46,6 +47,8 @@ def latlong_from_pixels(pixels: np.ndarray, *, path=None, rows: str = "poles",
     px = np.asarray(pixels, dtype=np.float32)[..., :3]
     if px.shape[0] < 2:
         raise ShrefInputError(f"a lat-long map needs at least 2 rows, got {px.shape[0]}", path)
+    limits.check_texels(px.shape[1], 2 * px.shape[0] + 1 if rows == "centres" else px.shape[0],
+                        path=path, what="the lat-long map (as Mitsuba renders it)")
     px, changed = check_texels(px, path, nonfinite=nonfinite, negative=negative)
     if rows == "centres":
         px = centred_rows_to_poles(px)

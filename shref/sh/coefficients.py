@@ -146,9 +146,12 @@ class SHCoefficients:
         return doc
 
     def save(self, path: str | PathLike) -> Path:
-        """Write the JSON document atomically to ``path``."""
+        """Write the JSON document atomically to ``path``; ``ShrefInputError`` if it cannot."""
         text = json.dumps(self.to_json_dict(), indent=1, allow_nan=False)
-        return atomic_write_text(path, text + "\n")
+        try:
+            return atomic_write_text(path, text + "\n")
+        except OSError as exc:  # a directory in the way, no permission, disk full
+            raise ShrefInputError(f"cannot write: {exc.strerror or exc}", path) from None
 
     @classmethod
     def from_json_dict(cls, doc: Any, *, path: str | PathLike | None = None) -> SHCoefficients:
@@ -160,20 +163,17 @@ class SHCoefficients:
         if not isinstance(doc, dict):
             raise bad("top level must be a JSON object")
         if doc.get("format") != FORMAT_ID:
-            raise bad(f"'format' must be {FORMAT_ID!r}, got {doc.get('format')!r}")
-        try:
-            c = np.array(doc["coefficients"], dtype=np.float64)
-        except KeyError:
-            raise bad("missing 'coefficients'") from None
-        except (TypeError, ValueError) as exc:
-            raise bad(f"'coefficients' must be a list of [r, g, b] numbers ({exc})") from None
+            raise bad(f"'format' must be {FORMAT_ID!r}, got {_short(doc.get('format'))}")
+        if "coefficients" not in doc:
+            raise bad("missing 'coefficients'")
+        c = _number_table(doc["coefficients"], "'coefficients'", bad)
         if c.ndim != 2 or c.shape[1] != 3:
             raise bad(f"'coefficients' must be a list of [r, g, b] triples, got shape {c.shape}")
         n = c.shape[0]
         if n == 0 or math.isqrt(n) ** 2 != n:
             raise bad(f"{n} coefficients is not (order+1)^2 for any order")
         if "order" in doc and doc["order"] != math.isqrt(n) - 1:
-            raise bad(f"'order' is {doc['order']!r} but there are {n} coefficients")
+            raise bad(f"'order' is {_short(doc['order'])} but there are {n} coefficients")
         if not np.all(np.isfinite(c)):
             raise bad("coefficients contain NaN or infinity")
         conv = doc.get("convention", {})
@@ -182,34 +182,82 @@ class SHCoefficients:
         for key in ("condon_shortley_phase", "folded_constants"):
             if key in conv and conv[key] != SHREF_CONVENTION[key]:
                 raise bad(
-                    f"convention {key}={conv[key]!r} is not shref's; use `shref import` "
+                    f"convention {key}={_short(conv[key])} is not shref's; use `shref import` "
                     "with --convention to read other conventions"
                 )
+        quantity = doc.get("quantity", "radiance")
+        if not isinstance(quantity, str):
+            raise bad(f"'quantity' must be one of {QUANTITIES}, got {_short(quantity)}")
+        provenance = doc.get("provenance", {}) or {}
+        if not isinstance(provenance, dict):
+            raise bad("'provenance' must be an object")
+        frame = np.eye(3)
+        if "world_to_basis" in conv:
+            frame = _number_table(conv["world_to_basis"], "'world_to_basis'", bad)
+            if frame.shape != (3, 3) or not np.all(np.isfinite(frame)):
+                raise bad("'world_to_basis' must be a finite 3x3 matrix")
+        se = doc.get("standard_error")
+        if se is not None:
+            se = _number_table(se, "'standard_error'", bad)
+            if se.shape != c.shape or not np.all(np.isfinite(se)) or np.any(se < 0):
+                raise bad("'standard_error' must be finite, non-negative, shaped as coefficients")
         try:
-            frame = np.array(conv.get("world_to_basis", np.eye(3)), dtype=np.float64)
-            se = doc.get("standard_error")
-            return cls(
-                coefficients=c,
-                quantity=doc.get("quantity", "radiance"),
-                world_to_basis=frame,
-                standard_error=None if se is None else np.array(se, dtype=np.float64),
-                provenance=doc.get("provenance", {}) or {},
-            )
+            return cls(coefficients=c, quantity=quantity, world_to_basis=frame,
+                       standard_error=se, provenance=provenance)
         except (TypeError, ValueError) as exc:
             raise bad(str(exc)) from None
 
 
+def _short(value: Any, limit: int = 60) -> str:
+    """repr of a JSON value cut to ``limit`` characters, for error messages."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def _number_table(value: Any, what: str, bad) -> np.ndarray:
+    """A JSON list of lists of numbers (not strings, not booleans) as a float64 array."""
+    rows = value if isinstance(value, list) else None
+    if rows is None or not all(isinstance(r, list) for r in rows):
+        raise bad(f"{what} must be a list of lists of numbers")
+    for r in rows:
+        for x in r:
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                raise bad(f"{what} must contain only numbers, found {_short(x)}")
+    try:
+        table = np.array(rows, dtype=np.float64)
+    except OverflowError:
+        raise bad(f"{what} contains a number too large for float64") from None
+    except ValueError:
+        raise bad(f"{what} rows must all have the same length") from None
+    return table
+
+
 def load_coefficients(path: str | PathLike) -> SHCoefficients:
-    """Read a coefficients JSON written by :meth:`SHCoefficients.save`."""
+    """Read a coefficients JSON written by :meth:`SHCoefficients.save`.
+
+    Files larger than ``SHREF_MAX_JSON_BYTES`` (see :mod:`shref.limits`) are refused
+    before they are read.
+    """
+    from .. import limits
+
     p = Path(path)
     try:
+        if p.is_dir():
+            raise ShrefInputError("is a directory, expected a coefficients JSON file", p)
+        limits.check_json_bytes(p.stat().st_size, path=p)
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ShrefInputError("no such file", p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ShrefInputError(f"cannot read: {exc}", p) from None
+    except UnicodeDecodeError as exc:
+        raise ShrefInputError(f"not UTF-8 text: {exc.reason} at byte {exc.start}", p) from None
+    except OSError as exc:
+        raise ShrefInputError(f"cannot read: {exc.strerror or exc}", p) from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ShrefInputError(f"invalid JSON at line {exc.lineno}: {exc.msg}", p) from None
+    except RecursionError:
+        raise ShrefInputError("invalid JSON: nested too deeply", p) from None
+    except ValueError as exc:  # e.g. an integer literal beyond Python's digit limit
+        raise ShrefInputError(f"invalid JSON: {exc}", p) from None
     return SHCoefficients.from_json_dict(doc, path=p)
