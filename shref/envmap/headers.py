@@ -1,11 +1,13 @@
 """Cheap header checks run before an image is handed to a native decoder.
 
 Mitsuba's ``Bitmap`` and the OpenEXR library allocate the whole image from the header's
-dimensions before reading a pixel, and Mitsuba's PFM reader divides by the height (a PFM
-header with height 0 kills the process with SIGFPE; see ``tests/hardening/corpus``). So
-shref parses the header itself (a few hundred bytes, pure Python), refuses zero, negative
-or absurd dimensions with :func:`shref.limits.check_texels`, and for PFM (uncompressed)
-also refuses a file shorter than its header promises.
+dimensions before reading a pixel; Mitsuba's PFM reader divides by the height (a PFM
+header with height 0 kills the process with SIGFPE) and its Radiance reader corrupts the
+heap on a file whose later scanline lacks the run-length marker (see
+``tests/hardening/corpus``). So shref parses the header itself (pure Python), refuses
+zero, negative or absurd dimensions with :func:`shref.limits.check_texels`, refuses a PFM
+shorter than its header promises, and walks a Radiance file's run-length structure
+(without decoding) to refuse the scanline layout that corrupts the decoder.
 
 References
 ----------
@@ -35,7 +37,7 @@ HEADER_BYTES = 1 << 16
 EXR_HEADER_BYTES = 1 << 24
 
 _PFM = re.compile(rb"^(P[Ff])\s+(\S+)\s+(\S+)\s+(\S+)\s")
-_RADIANCE_RES = re.compile(rb"^([-+])([XY])\s+(\d+)\s+([-+])([XY])\s+(\d+)\s*$")
+_DIGITS = re.compile(rb"^\d+$")
 
 
 class ImageHeader:
@@ -50,6 +52,8 @@ def _pfm(head: bytes, size: int, path: Path) -> ImageHeader:
     if m is None:
         raise ShrefInputError("malformed PFM header (expected 'PF', width, height, scale)", path)
     try:
+        if not (_DIGITS.match(m[2]) and _DIGITS.match(m[3])):
+            raise ValueError
         w, h = int(m[2]), int(m[3])
         scale = float(m[4])
     except ValueError:
@@ -72,26 +76,89 @@ def _pfm(head: bytes, size: int, path: Path) -> ImageHeader:
     return ImageHeader(w, h)
 
 
-def _radiance(head: bytes, path: Path) -> ImageHeader:
-    lines = head.split(b"\n")
-    try:
-        blank = next(i for i, line in enumerate(lines) if not line.strip(b"\r"))
-        res = lines[blank + 1].strip(b"\r")
-    except (StopIteration, IndexError):
-        raise ShrefInputError(
-            f"malformed Radiance header: no blank line and resolution string in the first "
-            f"{HEADER_BYTES} bytes",
-            path,
-        ) from None
-    m = _RADIANCE_RES.match(res)
-    if m is None or m[2] == m[5]:
-        raise ShrefInputError(
-            f"malformed Radiance resolution string {res[:40]!r} (expected e.g. '-Y 512 +X 1024')",
-            path,
-        )
-    first, second = int(m[3]), int(m[6])
-    w, h = (second, first) if m[2] == b"Y" else (first, second)
+def _radiance_resolution(head: bytes, path: Path) -> tuple[int, int, int]:
+    """(width, height, offset of the pixels), found the way Mitsuba's reader finds them.
+
+    Mitsuba takes the first line after the magic whose tokens are ``-Y H +X W`` (a
+    ``FORMAT=32-bit_rle_rgbe`` or ``..._xyze`` line must come before it); the pixels start
+    on the next line. shref checks that same line, so the dimensions checked are the ones
+    decoded.
+    """
+    pos = head.find(b"\n") + 1
+    format_seen = False
+    while pos:
+        nl = head.find(b"\n", pos)
+        if nl < 0:
+            break
+        line = head[pos:nl]
+        if line.startswith((b"FORMAT=32-bit_rle_rgbe", b"FORMAT=32-bit_rle_xyze")):
+            format_seen = True
+        else:
+            tokens = line.split()
+            if len(tokens) == 4 and tokens[0] == b"-Y" and tokens[2] == b"+X":
+                if not format_seen:
+                    raise ShrefInputError("Radiance header has no FORMAT=32-bit_rle_rgbe line "
+                                          "before the resolution line", path)
+                if not (tokens[1].isdigit() and tokens[3].isdigit()):
+                    raise ShrefInputError(
+                        f"malformed Radiance resolution line {line[:40]!r} "
+                        "(expected e.g. '-Y 512 +X 1024')", path)
+                return int(tokens[3]), int(tokens[1]), nl + 1
+        pos = nl + 1
+    raise ShrefInputError(
+        f"Radiance header has no '-Y H +X W' resolution line in its first {HEADER_BYTES} "
+        "bytes (shref, like Mitsuba, reads only this standard orientation)",
+        path,
+    )
+
+
+def _rgbe_scanlines(data: bytes, pos: int, width: int, height: int, path: Path) -> None:
+    """Walk the run-length encoded scanlines without decoding them.
+
+    Mitsuba's decoder falls back to flat pixels when a scanline does not start with the
+    RLE marker, but from the current scanline on, for the whole image's pixel count: a
+    file whose later scanline lacks the marker makes it write past its buffer (heap
+    corruption, see ``tests/hardening/corpus``). Such files are refused here.
+    """
+    if width < 8 or width > 0x7FFF:
+        return  # flat pixels only; the decoder reads them from the start
+    end = len(data)
+    for y in range(height):
+        if pos + 4 > end:
+            raise ShrefInputError(f"truncated Radiance file: scanline {y} of {height} is "
+                                  "missing", path)
+        if data[pos] != 2 or data[pos + 1] != 2 or data[pos + 2] & 0x80:
+            if y == 0:
+                return  # a flat (not run-length encoded) file
+            raise ShrefInputError(
+                f"corrupt Radiance file: scanline {y} is not run-length encoded but the "
+                "scanlines before it are", path)
+        if (data[pos + 2] << 8 | data[pos + 3]) != width:
+            raise ShrefInputError(f"corrupt Radiance file: scanline {y} has the wrong width",
+                                  path)
+        pos += 4
+        for _ in range(4):
+            filled = 0
+            while filled < width:
+                if pos >= end:
+                    raise ShrefInputError(f"truncated Radiance file in scanline {y}", path)
+                code = data[pos]
+                if code > 128:
+                    count, pos = code - 128, pos + 2
+                else:
+                    count, pos = code, pos + 1 + code
+                if count == 0 or filled + count > width:
+                    raise ShrefInputError(f"corrupt Radiance file: bad run in scanline {y}",
+                                          path)
+                filled += count
+
+
+def _radiance(path: Path) -> ImageHeader:
+    with open(path, "rb") as fh:
+        data = fh.read()
+    w, h, pos = _radiance_resolution(data[:HEADER_BYTES], path)
     limits.check_texels(w, h, path=path, what="the Radiance image")
+    _rgbe_scanlines(data, pos, w, h, path)
     return ImageHeader(w, h)
 
 
@@ -187,7 +254,7 @@ def check_header(path: Path, magic: bytes, size: int) -> ImageHeader | None:
     if exr:
         return _exr(head, path)
     if magic.startswith((b"#?RADIANCE", b"#?RGBE")):
-        return _radiance(head, path)
+        return _radiance(path)
     if magic[:2] in (b"PF", b"Pf"):
         return _pfm(head, size, path)
     return None

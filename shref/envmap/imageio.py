@@ -93,6 +93,8 @@ def _read_bitmap(path: Path) -> Image:
 
     try:
         bmp = mi.Bitmap(str(path))
+        if bmp.pixel_format() == mi.Bitmap.PixelFormat.XYZ:  # Radiance XYZE: CIE XYZ to RGB
+            bmp = bmp.convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, False)
         px = np.array(bmp, dtype=np.float32, copy=True)
     except Exception as exc:
         msg = str(exc).replace(f'"{path}": ', "").strip()
