@@ -215,3 +215,46 @@ def test_fuzz_builtin_specs(name, query, raw):
         return
     value = env.radiance(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]))
     assert value.shape == (2, 3) and np.all(np.isfinite(value))
+
+
+_ORDER_TEXT = st.one_of(st.integers(-3, 12).map(str), st.sampled_from(
+    ["129", "100000", "1e3", "2.0", "", "abc", "0x2", "-0", " 3"]))
+
+
+@FUZZ
+@given(spec=st.sampled_from(["builtin:constant?radiance=2", "builtin:polynomial", "SEED",
+                             "/no/such.exr", "DIR", "builtin:constant?radiance=-1,0,1"]),
+       order=_ORDER_TEXT,
+       extra=st.lists(st.sampled_from([
+           ["--samples", "0"], ["--samples", "-5"], ["--samples", "99999999999999"],
+           ["--samples", "12"], ["--seed", "x"], ["--method", "quadrature"],
+           ["--method", "nonesuch"], ["--layout", "cube"], ["--layout", "latlong"],
+           ["--rows", "centres"], ["--nonfinite", "zero"], ["--negative", "clamp"],
+           ["--rows", "diagonal"]]), max_size=3))
+def test_fuzz_cli_project_arguments(tmp_path_factory, spec, order, extra):
+    """``shref project`` with odd arguments: exit 0 with a loadable output, or exit 2
+    (ShrefInputError or usage) with one line on stderr and no output; never a traceback."""
+    import contextlib
+    import io
+
+    from shref.cli import main
+    from shref.sh.coefficients import load_coefficients
+
+    tmp = tmp_path_factory.mktemp("cli")
+    if spec == "SEED":
+        spec = str(tmp / "m.exr")
+        CASES["exr-latlong"].write_valid(Path(spec), SEED_VALUES)
+    elif spec == "DIR":
+        spec = str(tmp)
+    out = tmp / "c.json"
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            code = main(["project", spec, "--order", order, *sum(extra, []), "-o", str(out)])
+        except SystemExit as exc:  # argparse usage errors
+            code = exc.code
+    assert "Traceback" not in err.getvalue()
+    if code == 0:
+        assert load_coefficients(out).order == int(order)
+    else:
+        assert code == 2 and not out.exists() and err.getvalue().count("error") >= 1
