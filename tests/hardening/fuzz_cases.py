@@ -118,6 +118,19 @@ def _write_exr(path: Path, values: np.ndarray) -> None:
     write_exr(path, values)
 
 
+def _write_exr_tiled(path: Path, values: np.ndarray) -> None:
+    """A tiled (4 x 4 tiles), half-float EXR: another decoder path of the library."""
+    import OpenEXR
+
+    tiles = OpenEXR.TileDescription()
+    tiles.xSize = tiles.ySize = 4
+    header = {"compression": OpenEXR.PIZ_COMPRESSION, "type": OpenEXR.tiledimage,
+              "tiles": tiles}
+    with np.errstate(over="ignore"):  # beyond 65504 becomes inf: the reader must refuse it
+        half = values.astype(np.float16)
+    OpenEXR.File(header, {"RGB": half}).write(str(path))
+
+
 def _write_bitmap(path: Path, values: np.ndarray) -> None:
     import mitsuba as mi
 
@@ -209,8 +222,13 @@ def _exr_headers(seed: bytes):
     end = attrs[b"<end>"][0]
     offsets = st.builds(lambda k, v: (end + 8 * k, struct.pack("<Q", v)),
                         st.integers(0, 0), st.sampled_from([0, 8, 2**40, 2**63, len(seed) - 4]))
-    edit = st.one_of(box(b"dataWindow"), box(b"displayWindow"), small(b"compression"),
-                     small(b"lineOrder"), chan_edits, version, offsets)
+    edits = [box(b"dataWindow"), box(b"displayWindow"), small(b"compression"),
+             small(b"lineOrder"), chan_edits, version, offsets]
+    if b"tiles" in attrs:  # tile size and level mode
+        off = attrs[b"tiles"][0]
+        edits.append(st.builds(lambda x, y, mode: (off, struct.pack("<IIB", x, y, mode)),
+                               i32, i32, st.integers(0, 255)))
+    edit = st.one_of(*edits)
 
     def apply(edits):
         b = bytearray(seed)
@@ -222,6 +240,8 @@ def _exr_headers(seed: bytes):
 
 
 register(ReaderCase("exr-latlong", ".exr", _write_exr, _read_latlong, expect=_radiance_expect,
+                    header_mutations=_exr_headers))
+register(ReaderCase("exr-tiled-latlong", ".exr", _write_exr_tiled, _read_latlong,
                     header_mutations=_exr_headers))
 register(ReaderCase("hdr-latlong", ".hdr", _write_bitmap, _read_latlong,
                     header_mutations=_radiance_headers))
