@@ -72,7 +72,7 @@ def register(case: ReaderCase) -> ReaderCase:
 
 def digest(array) -> str:
     """Shape and bytes of a float array, hashed: compares what was read with what was written."""
-    a = np.ascontiguousarray(array, dtype=np.float32)
+    a = np.ascontiguousarray(array, dtype=np.float64)  # exact for float32 and float64
     return f"{a.shape}:{hashlib.sha256(a.tobytes()).hexdigest()[:16]}"
 
 
@@ -292,10 +292,11 @@ def _json_structures(seed: bytes):
     doc = json.loads(seed)
     leaves = st.one_of(st.none(), st.booleans(), st.integers(), st.floats(),
                        st.text(max_size=8), st.sampled_from([10**400, -(10**400), 2**64]))
-    values = st.recursive(leaves, lambda kids: st.one_of(st.lists(kids, max_size=4),
-                                                         st.dictionaries(st.text(max_size=5),
-                                                                         kids, max_size=3)),
-                          max_leaves=12)
+    def containers(kids):
+        return st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=5), kids,
+                                                            max_size=3)
+
+    values = st.recursive(leaves, containers, max_leaves=12)
     keys = st.sampled_from(sorted(doc) + ["convention.world_to_basis", "coefficients.0",
                                           "coefficients.0.0"])
 
