@@ -67,6 +67,8 @@ def _read_exr(path: Path) -> Image:
                 f"OpenEXR file has no R, G, B (or Y) channels; it has {sorted(channels)}", path
             )
         px = np.asarray(px)
+    except ShrefInputError:
+        raise
     except (ValueError, TypeError, AttributeError) as exc:  # e.g. subsampled channels
         raise ShrefInputError(f"cannot assemble RGB from the OpenEXR channels: {exc}",
                               path) from None
