@@ -1,0 +1,27 @@
+"""``shref gate GATES.toml``: exit 0 when every check passes, 1 when any fails, 2 bad input."""
+
+from __future__ import annotations
+
+import sys
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("gate", help="run accuracy gates declared in a TOML file")
+    p.add_argument("gates", help="gate file (TOML)")
+    p.add_argument("--baseline", help="previous results JSON or a report's metrics.json")
+    p.add_argument("--junit", help="write JUnit XML here")
+    p.add_argument("--json", dest="results_json", help="write the results JSON here")
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    from ..decide.gate import run as run_gate
+
+    outcome = run_gate(args.gates, baseline=args.baseline, junit=args.junit,
+                       results_json=args.results_json, progress=sys.stderr.isatty())
+    for r in outcome.results:
+        print(f"{'PASS' if r.passed else 'FAIL'}  {r.check.name}: {r.message}")
+    failed = sum(not r.passed for r in outcome.results)
+    total = len(outcome.results)
+    print(f"{total - failed} of {total} checks passed" + (f", {failed} FAILED" if failed else ""))
+    return outcome.exit_code

@@ -1,0 +1,217 @@
+"""Gate files: TOML declaring accuracy checks, parsed with every error tied to its line.
+
+Format (all keys of a ``[[check]]`` may also be set once in ``[defaults]``)::
+
+    [defaults]
+    scene = "sphere"          # built-in scene name or a Mitsuba XML path
+    spp = 64
+    resolution = "96x96"
+
+    [[check]]
+    name = "sunsky, order 2"  # unique; shown in output and JUnit
+    envmap = "builtin:sunsky" # file or builtin:NAME
+    order = 2
+    metric = "rel_rmse"       # see METRICS
+    reference = "unshadowed"  # "unshadowed" (SH truncation) or "shadowed" (what users see)
+    threshold = 0.05          # pass when the measured value <= threshold
+    window = "hann"           # optional window against ringing
+    coefficients = "their.json"   # optional: check someone else's bake instead of shref's
+    convention = "threejs"        # the convention of `coefficients` (default "shref")
+    baseline_margin = 0.001   # optional: also fail when value > baseline value + margin
+
+Relative paths are resolved against the gate file's directory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import tomllib
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+from ..errors import ShrefInputError
+
+__all__ = ["GateCheck", "read_gate_file", "CHECK_KEYS", "REFERENCES"]
+
+REFERENCES = ("unshadowed", "shadowed")
+
+#: key -> (accepted Python types, description)
+CHECK_KEYS: dict[str, tuple[tuple[type, ...], str]] = {
+    "name": ((str,), "unique label"),
+    "scene": ((str,), "built-in scene name or Mitsuba XML path"),
+    "envmap": ((str,), "environment map file or builtin:NAME"),
+    "order": ((int,), "SH order"),
+    "metric": ((str,), "metric name"),
+    "reference": ((str,), "unshadowed or shadowed"),
+    "threshold": ((int, float), "largest accepted value"),
+    "window": ((str,), "window name"),
+    "coefficients": ((str,), "coefficients file to check instead of shref's projection"),
+    "convention": ((str,), "convention of the coefficients file"),
+    "baseline_margin": ((int, float), "allowed increase over the baseline"),
+    "spp": ((int,), "reference samples per pixel"),
+    "resolution": ((str,), "WxH"),
+}
+_REQUIRED = ("envmap", "order", "metric", "threshold")
+
+
+@dataclasses.dataclass(frozen=True)
+class GateCheck:
+    """One declared check, with the gate file line where it starts."""
+
+    name: str
+    scene: str
+    envmap: str
+    order: int
+    metric: str
+    threshold: float
+    reference: str = "unshadowed"
+    window: str | None = None
+    coefficients: str | None = None
+    convention: str = "shref"
+    baseline_margin: float | None = None
+    spp: int = 64
+    resolution: tuple[int, int] = (96, 96)
+    line: int = 0
+
+
+def _key_lines(text: str) -> tuple[dict[tuple[int, str], int], list[int], dict[str, int]]:
+    """Line numbers of keys per [[check]] block, of each block header, and of [defaults] keys.
+
+    A locator over the raw text, used only to point error messages at lines: parsing
+    itself is tomllib's.
+    """
+    lines: dict[tuple[int, str], int] = {}
+    headers: list[int] = []
+    defaults: dict[str, int] = {}
+    section = None
+    for number, raw in enumerate(text.splitlines(), start=1):
+        stripped = raw.strip()
+        if re.match(r"^\[\[\s*check\s*\]\]", stripped):
+            headers.append(number)
+            section = "check"
+        elif stripped.startswith("["):
+            section = "defaults" if re.match(r"^\[\s*defaults\s*\]", stripped) else "other"
+        else:
+            m = re.match(r"^([A-Za-z0-9_\-]+|\"[^\"]+\")\s*=", stripped)
+            if m:
+                key = m.group(1).strip('"')
+                if section == "check":
+                    lines[(len(headers) - 1, key)] = number
+                elif section == "defaults":
+                    defaults[key] = number
+    return lines, headers, defaults
+
+
+def _parse_resolution(value: str, where: str, path) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", value)
+    if not m or min(int(m.group(1)), int(m.group(2))) < 1:
+        raise ShrefInputError(f"{where}: resolution {value!r} must look like '96x96'", path)
+    return int(m.group(1)), int(m.group(2))
+
+
+def read_gate_file(path: str | PathLike, *, metrics: tuple[str, ...] | None = None
+                   ) -> list[GateCheck]:
+    """Parse and validate a gate file; ``ShrefInputError`` with ``line N`` on any problem.
+
+    Parameters
+    ----------
+    metrics
+        Accepted metric names (the report's metric registry); None accepts any string.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ShrefInputError("no such gate file", p) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ShrefInputError(f"cannot read gate file: {exc}", p) from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ShrefInputError(f"malformed TOML: {exc}", p) from None
+    key_lines, headers, default_lines = _key_lines(text)
+    unknown_top = set(doc) - {"defaults", "check"}
+    if unknown_top:
+        raise ShrefInputError(
+            f"unknown top-level key(s) {sorted(unknown_top)}; a gate file has [defaults] and "
+            "[[check]] tables", p)
+    defaults = doc.get("defaults", {})
+    if not isinstance(defaults, dict):
+        raise ShrefInputError("'defaults' must be a table: [defaults]", p)
+    checks = doc.get("check", [])
+    if not isinstance(checks, list) or not checks:
+        raise ShrefInputError("no checks: add at least one [[check]] table", p)
+
+    def where(index: int | None, key: str | None) -> str:
+        if index is None:
+            line = default_lines.get(key or "", 0)
+            return f"line {line}, [defaults] key {key!r}" if line else "[defaults]"
+        line = key_lines.get((index, key), headers[index] if index < len(headers) else 0)
+        return f"line {line}, check {index + 1}" + (f" key {key!r}" if key else "")
+
+    for key, value in defaults.items():
+        _check_value(key, value, where(None, key), p, metrics)
+    out: list[GateCheck] = []
+    names: set[str] = set()
+    for index, raw in enumerate(checks):
+        if not isinstance(raw, dict):
+            raise ShrefInputError(f"{where(index, None)}: each check must be a table", p)
+        for key, value in raw.items():
+            _check_value(key, value, where(index, key), p, metrics)
+        merged = {**defaults, **raw}
+        missing = [k for k in _REQUIRED if k not in merged]
+        if missing:
+            raise ShrefInputError(f"{where(index, None)}: missing key(s) {missing}", p)
+        name = merged.get("name") or f"check {index + 1}: {merged['envmap']} order {merged['order']}"
+        if name in names:
+            raise ShrefInputError(f"{where(index, 'name')}: duplicate check name {name!r}", p)
+        names.add(name)
+        base = p.parent
+
+        def resolve(value: str | None) -> str | None:
+            if value is None or value.startswith("builtin:") or "/" not in value and \
+                    not value.endswith((".xml", ".json", ".exr", ".hdr", ".pfm")):
+                return value
+            return str((base / value).resolve()) if not Path(value).is_absolute() else value
+
+        resolution = merged.get("resolution")
+        out.append(GateCheck(
+            name=name,
+            scene=resolve(merged.get("scene", "sphere")),
+            envmap=resolve(merged["envmap"]),
+            order=merged["order"],
+            metric=merged["metric"],
+            threshold=float(merged["threshold"]),
+            reference=merged.get("reference", "unshadowed"),
+            window=merged.get("window"),
+            coefficients=resolve(merged.get("coefficients")),
+            convention=merged.get("convention", "shref"),
+            baseline_margin=None if merged.get("baseline_margin") is None
+            else float(merged["baseline_margin"]),
+            spp=merged.get("spp", 64),
+            resolution=(96, 96) if resolution is None
+            else _parse_resolution(resolution, where(index, "resolution"), p),
+            line=headers[index] if index < len(headers) else 0,
+        ))
+    return out
+
+
+def _check_value(key: str, value: Any, where: str, path, metrics) -> None:
+    if key not in CHECK_KEYS:
+        raise ShrefInputError(
+            f"{where}: unknown key; allowed keys are {', '.join(CHECK_KEYS)}", path)
+    types, what = CHECK_KEYS[key]
+    if isinstance(value, bool) or not isinstance(value, types):
+        kind = " or ".join(t.__name__ for t in types)
+        raise ShrefInputError(f"{where}: must be {kind} ({what}), got {value!r}", path)
+    if key in ("order", "spp") and value < (0 if key == "order" else 1):
+        raise ShrefInputError(f"{where}: must be >= {0 if key == 'order' else 1}", path)
+    if key in ("threshold", "baseline_margin") and not value >= 0:
+        raise ShrefInputError(f"{where}: must be a non-negative number, got {value!r}", path)
+    if key == "reference" and value not in REFERENCES:
+        raise ShrefInputError(f"{where}: must be one of {REFERENCES}", path)
+    if key == "metric" and metrics is not None and value not in metrics:
+        raise ShrefInputError(f"{where}: unknown metric {value!r}; choose one of "
+                              f"{', '.join(metrics)}", path)
