@@ -26,10 +26,11 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import tomllib
 from os import PathLike
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from ..errors import ShrefInputError
 
@@ -164,13 +165,14 @@ def read_gate_file(path: str | PathLike, *, metrics: tuple[str, ...] | None = No
         missing = [k for k in _REQUIRED if k not in merged]
         if missing:
             raise ShrefInputError(f"{where(index, None)}: missing key(s) {missing}", p)
-        name = merged.get("name") or f"check {index + 1}: {merged['envmap']} order {merged['order']}"
+        name = merged.get("name") or (
+            f"check {index + 1}: {merged['envmap']} order {merged['order']}")
         if name in names:
             raise ShrefInputError(f"{where(index, 'name')}: duplicate check name {name!r}", p)
         names.add(name)
-        base = p.parent
 
-        def resolve(value: str | None) -> str | None:
+        def resolve(value: str | None, base: Path = p.parent) -> str | None:
+            """Paths relative to the gate file; built-in names and specs unchanged."""
             if value is None or value.startswith("builtin:") or "/" not in value and \
                     not value.endswith((".xml", ".json", ".exr", ".hdr", ".pfm")):
                 return value
