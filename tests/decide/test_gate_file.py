@@ -125,3 +125,17 @@ def test_junit_lists_each_check(tmp_path):
     assert suite.get("tests") == "2" and suite.get("failures") == "1"
     cases = suite.findall("testcase")
     assert cases[0].find("failure") is not None and cases[1].find("failure") is None
+
+
+def test_pytest_helpers(tmp_path):
+    from shref.decide.testing import assert_check, assert_gate, gate_checks
+
+    p = _write(tmp_path, GOOD.replace("baseline_margin = 0.01\n", ""))
+    checks = gate_checks(p)
+    good = _fake_measure({"constant order 0": 0.01, "poly order 2": 0.1})
+    assert assert_check(checks[0], measure=good).passed
+    bad = _fake_measure({"constant order 0": 0.01, "poly order 2": 0.3})
+    with pytest.raises(AssertionError, match="p99_rel = 0.3, threshold 0.2"):
+        assert_check(checks[1], measure=bad)
+    with pytest.raises(AssertionError, match="gate failed"):
+        assert_gate(p, measure=bad)
