@@ -13,8 +13,10 @@ import numpy as np
 
 from ..errors import ShrefInputError
 from .analytic import AnalyticEnvMap
+from .sky import sun_disk_map, sun_sky_map
+from .sunsky import sunsky_map
 
-__all__ = ["BUILTIN_MAPS", "builtin_envmap", "constant_map", "polynomial_map"]
+__all__ = ["BUILTIN_MAPS", "DEFAULT_ENVMAP", "builtin_envmap", "constant_map", "polynomial_map"]
 
 
 def constant_map(*, radiance=(1.0, 1.0, 1.0)) -> AnalyticEnvMap:
@@ -66,7 +68,12 @@ def polynomial_map(*, a=None, b=None, c=None) -> AnalyticEnvMap:
 
 
 #: name -> factory(**params) -> EnvMap
-BUILTIN_MAPS = {"constant": constant_map, "polynomial": polynomial_map}
+BUILTIN_MAPS = {"constant": constant_map, "polynomial": polynomial_map,
+                "sun_sky": sun_sky_map, "sun_disk": sun_disk_map, "sunsky": sunsky_map}
+
+#: The environment map used when none is given: Mitsuba's Hosek–Wilkie ``sunsky`` with its
+#: defaults (clear mid-afternoon sky, sun at 46° elevation), baked at 1024x513.
+DEFAULT_ENVMAP = "builtin:sunsky"
 
 
 def builtin_envmap(name: str, **params):
