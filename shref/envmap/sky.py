@@ -246,7 +246,7 @@ def _hat_average_rows(function, rows, width, height, n_gauss: int = 8) -> dict:
         cuts = sorted({max(0.0, theta_i - h), theta_i, min(math.pi, theta_i + h)}
                       | ({math.pi / 2} if abs(theta_i - math.pi / 2) < h else set()))
         th, wth = [], []
-        for a, b in zip(cuts[:-1], cuts[1:]):
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
             x = a + 0.5 * (t + 1.0) * (b - a)
             th.append(x)
             wth.append(0.5 * w * (b - a) * (1 - np.abs(x - theta_i) / h) * np.sin(x))
@@ -254,8 +254,8 @@ def _hat_average_rows(function, rows, width, height, n_gauss: int = 8) -> dict:
         wth = np.concatenate(wth)
         phi = phi_nodes[:, None, None] + off[None, None, :]  # (W, 1, P)
         st = np.sin(th)[None, :, None]
-        d = np.stack([np.sin(phi) * st, np.broadcast_to(np.cos(th)[None, :, None], (width, th.size, off.size)),
-                      -np.cos(phi) * st], axis=-1).reshape(-1, 3)
+        ct = np.broadcast_to(np.cos(th)[None, :, None], (width, th.size, off.size))
+        d = np.stack([np.sin(phi) * st, ct, -np.cos(phi) * st], axis=-1).reshape(-1, 3)
         f = np.asarray(function(d), dtype=np.float64).reshape(width, th.size, off.size, -1)
         wt = wth[:, None] * woff[None, :]
         out[i] = np.einsum("wtpc,tp->wc", f, wt) / wt.sum()
@@ -338,7 +338,8 @@ def _rgb(value, what: str) -> np.ndarray:
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
     except (ValueError, TypeError):
-        raise ShrefInputError(f"{what} must be a number or 3 numbers (RGB), got {value!r}") from None
+        raise ShrefInputError(
+            f"{what} must be a number or 3 numbers (RGB), got {value!r}") from None
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise ShrefInputError(f"{what} must be finite and >= 0, got {arr.tolist()}")
     return arr

@@ -87,7 +87,7 @@ def _validated(params: dict) -> dict:
         out[key] = value
     for key, value in out.items():
         if key == "albedo":
-            arr = np.asarray(value, dtype=np.float64).ravel() if not isinstance(value, str) else None
+            arr = None if isinstance(value, str) else np.asarray(value, dtype=np.float64).ravel()
             if arr is None or arr.size not in (1, 3) or not np.all((arr >= 0) & (arr <= 1)):
                 raise ShrefInputError(f"albedo must be one or 3 numbers in [0, 1], got {value!r}")
             out[key] = float(arr[0]) if arr.size == 1 else arr.tolist()
@@ -95,7 +95,8 @@ def _validated(params: dict) -> dict:
         try:
             num = float(value)
         except (TypeError, ValueError):
-            raise ShrefInputError(f"sunsky parameter {key} must be a number, got {value!r}") from None
+            raise ShrefInputError(
+                f"sunsky parameter {key} must be a number, got {value!r}") from None
         if not math.isfinite(num):
             raise ShrefInputError(f"sunsky parameter {key} must be finite, got {value!r}")
         if key in ("year", "month", "day"):
@@ -104,11 +105,13 @@ def _validated(params: dict) -> dict:
             num = int(num)
         lo_hi = _RANGES.get(key)
         if lo_hi is not None and not lo_hi[0] <= num <= lo_hi[1]:
-            raise ShrefInputError(f"sunsky parameter {key}={num} is outside [{lo_hi[0]}, {lo_hi[1]}]")
+            raise ShrefInputError(
+                f"sunsky parameter {key}={num} is outside [{lo_hi[0]}, {lo_hi[1]}]")
         if key in ("sun_scale", "sky_scale") and num < 0:
             raise ShrefInputError(f"sunsky parameter {key} must be >= 0, got {num}")
         if key == "sun_aperture" and not 0.0 < num < 180.0:
-            raise ShrefInputError(f"sun_aperture (degrees, full angle) must be in (0, 180), got {num}")
+            raise ShrefInputError(
+                f"sun_aperture (degrees, full angle) must be in (0, 180), got {num}")
         out[key] = num
     return out
 
