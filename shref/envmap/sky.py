@@ -91,17 +91,19 @@ def _legendre_and_derivative(x: float, order: int) -> tuple[np.ndarray, np.ndarr
     return p, dp
 
 
-def cap_legendre_integrals(cos_radius: float, order: int) -> np.ndarray:
+def cap_legendre_integrals(one_minus_cos: float, order: int) -> np.ndarray:
     """I_l = ∫_{cos α}^1 P_l(x) dx for l = 0..order, accurate for tiny α.
 
+    Takes 1 - cos α (= 2 sin²(α/2), which keeps its precision when α -> 0).
     I_0 = 1 - cos α; I_l = sin²α P_l'(cos α)/(l(l+1)), equal to
     (P_{l-1} - P_{l+1})(cos α)/(2l+1) but free of its cancellation when α -> 0.
     """
-    c = float(cos_radius)
-    sin2 = max(0.0, (1.0 - c) * (1.0 + c))
+    q = float(one_minus_cos)
+    c = 1.0 - q
+    sin2 = max(0.0, q * (2.0 - q))
     _, dp = _legendre_and_derivative(c, order)
     out = np.empty(order + 1)
-    out[0] = 1.0 - c
+    out[0] = q
     ls = np.arange(1, order + 1)
     out[1:] = sin2 * dp[1 : order + 1] / (ls * (ls + 1))
     return out
@@ -134,19 +136,20 @@ def _zonal_coefficients(axis: np.ndarray, g: np.ndarray) -> np.ndarray:
 
 @dataclasses.dataclass(frozen=True)
 class SunCap:
-    """A uniform disk on the sky: radiance ``radiance`` where ``direction·ω >= cos_radius``.
+    """A uniform disk on the sky: radiance ``radiance`` where ``1 - direction·ω <= one_minus_cos``.
 
+    The radius is held as 1 - cos α, which stays accurate for tiny disks.
     ``above_horizon`` keeps only the part with ω_y >= 0 (a sun setting behind the ground).
     """
 
     direction: np.ndarray
-    cos_radius: float
+    one_minus_cos: float
     radiance: np.ndarray
     above_horizon: bool = False
 
     def solid_angle(self) -> float:
         """2π (1 - cos α), the whole cap (ignoring ``above_horizon``)."""
-        return 2.0 * math.pi * (1.0 - self.cos_radius)
+        return 2.0 * math.pi * self.one_minus_cos
 
 
 def node_solid_angles(width: int, height: int) -> np.ndarray:
@@ -198,7 +201,7 @@ def _cap_samples(cap: SunCap, n_radial: int = 48, n_around: int = 96):
     piecewise-bilinear hat functions to O(spacing²) at their kinks.
     """
     t, w = np.polynomial.legendre.leggauss(n_radial)
-    one_minus_c = 1.0 - cap.cos_radius
+    one_minus_c = cap.one_minus_cos
     q = 0.5 * (t + 1.0) * one_minus_c  # 1 - cos ρ
     wq = 0.5 * w * one_minus_c
     cos_r = 1.0 - q
@@ -382,7 +385,7 @@ def _sun(elevation, azimuth, radius, irradiance, radiance) -> tuple[SunCap, dict
     else:
         e = _rgb(10.0 if irradiance is None else irradiance, "irradiance")
         l_sun = e / (2.0 * math.pi * one_minus_c)
-    cap = SunCap(direction_from_angles(elevation, azimuth), 1.0 - one_minus_c, l_sun)
+    cap = SunCap(direction_from_angles(elevation, azimuth), one_minus_c, l_sun)
     params = {"elevation_deg": elevation, "azimuth_deg": azimuth, "radius_deg": radius,
               "sun_radiance": l_sun.tolist(),
               "sun_irradiance_normal": (l_sun * 2.0 * math.pi * one_minus_c).tolist()}
@@ -391,15 +394,15 @@ def _sun(elevation, azimuth, radius, irradiance, radiance) -> tuple[SunCap, dict
 
 def _cap_function(cap: SunCap):
     s = cap.direction
-    # compare 1 - s·ω with 1 - cos α: both small and accurate near the disk
-    def f(d):
-        inside = (1.0 - d @ s) <= (1.0 - cap.cos_radius)
+
+    def f(d):  # |ω - s|² = 2 (1 - s·ω), accurate near the disk where 1 - s·ω is tiny
+        inside = ((d - s) ** 2).sum(axis=1) <= 2.0 * cap.one_minus_cos
         return inside[:, None] * cap.radiance[None, :]
     return f
 
 
 def _cap_coefficients(cap: SunCap, order: int) -> np.ndarray:
-    g = np.outer(cap_legendre_integrals(cap.cos_radius, order), cap.radiance)
+    g = np.outer(cap_legendre_integrals(cap.one_minus_cos, order), cap.radiance)
     return _zonal_coefficients(cap.direction, g)
 
 

@@ -208,7 +208,9 @@ def sunsky_map(*, width=1024, **params) -> SunskyEnvMap:
     caps = ()
     if p["sun_scale"] > 0 and s[1] >= 0:
         radiance = evaluate_emitter(sun_only, s[None, :])[0]
-        caps = (SunCap(s, sun_cos_threshold(p["sun_aperture"]), radiance, above_horizon=True),)
+        # 1 - c is exact in float64 for the float32 c (Sterbenz)
+        caps = (SunCap(s, 1.0 - sun_cos_threshold(p["sun_aperture"]), radiance,
+                       above_horizon=True),)
     data = bake_latlong(lambda d: evaluate_emitter(sky, d), int(w), caps=caps)
     source = "builtin:sunsky " + " ".join(f"{k}={v}" for k, v in p.items())
     return SunskyEnvMap(data.astype(np.float32), name="sunsky", source=source,
