@@ -61,7 +61,8 @@ def test_cap_legendre_integrals_match_scipy(radius_deg):
         assert abs(got[ell] - ref) <= 10 * err + 1e-14 * max(1.0, abs(ref)), ell
     if radius_deg >= 5.0:  # the textbook form, fine where 1 - cos α is not tiny
         ls = np.arange(1, 13)
-        textbook = (special.eval_legendre(ls - 1, c) - special.eval_legendre(ls + 1, c)) / (2 * ls + 1)
+        textbook = ((special.eval_legendre(ls - 1, c) - special.eval_legendre(ls + 1, c))
+                    / (2 * ls + 1))
         np.testing.assert_allclose(got[1:], textbook, rtol=0, atol=1e-13)
 
 
@@ -77,7 +78,8 @@ def test_sun_cap_series_vs_brute_force_quadrature_and_rotation():
     g = cap_legendre_integrals(1 - math.cos(math.radians(10.0)), order)
     zonal = np.zeros(((order + 1) ** 2, 1))
     for ell in range(order + 1):
-        zonal[ell * (ell + 1), 0] = 2.0 * math.pi * 2.0 * math.sqrt((2 * ell + 1) / (4 * math.pi)) * g[ell]
+        norm = math.sqrt((2 * ell + 1) / (4 * math.pi))
+        zonal[ell * (ell + 1), 0] = 2.0 * math.pi * 2.0 * norm * g[ell]
     rotated = change_frame(zonal, _frame_to_z(s))  # f(d) = zonalᵀ Y(Q d)
     np.testing.assert_allclose(exact[:, :1], rotated, rtol=0, atol=1e-12)
 
@@ -100,9 +102,9 @@ def test_sky_integrals_and_coefficients_vs_quadrature():
     g = sky_legendre_integrals(zen, hor, gnd, 9)
     for ell in range(10):
         for ch in range(3):
-            up, _ = integrate.quad(lambda x, e=ell: (hor[ch] + (zen[ch] - hor[ch]) * x)
+            up, _ = integrate.quad(lambda x, e=ell, c=ch: (hor[c] + (zen[c] - hor[c]) * x)
                                    * special.eval_legendre(e, x), 0, 1, epsabs=1e-14)
-            dn, _ = integrate.quad(lambda x, e=ell: gnd[ch] * special.eval_legendre(e, x),
+            dn, _ = integrate.quad(lambda x, e=ell, c=ch: gnd[c] * special.eval_legendre(e, x),
                                    -1, 0, epsabs=1e-14)
             assert abs(g[ell, ch] - (up + dn)) < 1e-12  # both exact up to quad's 1e-14
     # the whole sky's SH vs a 2D product rule on the formula (Gauss in y on each side of
@@ -193,7 +195,8 @@ def test_baked_irradiance_matches_exact(sun_sky):
     alpha = math.radians(p["radius_deg"])
     s = direction_from_angles(30.0, 120.0)
     # upward normal: sky 2π∫_0^1 (h + (z-h) y) y dy, sun L_s ∫_cap ω_y dΩ = L_s π sin²α s_y
-    e_up = 2 * math.pi * (hz / 2 + (z - hz) / 3) + np.array(p["sun_radiance"]) * math.pi * math.sin(alpha) ** 2 * s[1]
+    e_sun = np.array(p["sun_radiance"]) * math.pi * math.sin(alpha) ** 2 * s[1]
+    e_up = 2 * math.pi * (hz / 2 + (z - hz) / 3) + e_sun
     e_down = math.pi * g  # only the ground below
     h = math.pi / (ll.height - 1)
     # second-order bake error (hat smoothing of the clamped cosine, |∇² cos| ≤ 1, and
