@@ -126,8 +126,11 @@ def sunsky_emitter(params: dict | None = None, **overrides):
 
     from .._backend import select_variant
 
-    if mi.variant() is None or not mi.variant().endswith("_rgb"):
+    if mi.variant() not in ("llvm_ad_rgb", "cuda_ad_rgb"):
         select_variant()
+    if mi.variant() not in ("llvm_ad_rgb", "cuda_ad_rgb"):
+        raise ShrefInputError(f"builtin:sunsky is baked with llvm_ad_rgb or cuda_ad_rgb, "
+                              f"not {mi.variant()!r}; choose one of those variants")
     p = _validated({**(params or {}), **overrides})
     m4 = np.eye(4)
     m4[:3, :3] = SUNSKY_TO_WORLD
