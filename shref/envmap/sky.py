@@ -443,7 +443,7 @@ def sun_sky_map(*, elevation=45.0, azimuth=0.0, radius=DEFAULT_SUN_RADIUS_DEG,
     ----------
     elevation, azimuth, radius, irradiance, radiance
         The sun, as in :func:`sun_disk_map` (default E = 10 per channel at normal
-        incidence, about 5x the default sky's irradiance on an upward normal, 2π/3·...).
+        incidence; the default sky gives 1.4, 1.8, 2.9 on an upward normal).
     zenith, horizon, ground
         Sky radiance at the zenith and at the horizon (linear in ω_y between them), and
         the ground's radiance below the horizon; one number or RGB, >= 0.
