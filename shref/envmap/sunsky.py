@@ -33,7 +33,7 @@ aperture, both in float32 as Mitsuba computes them. The bake (see
   = E_s, what Mitsuba's own emitter sampling delivers. (``eval`` tests the disk in
   float32 and, on its own, sees a disk about 0.4 % larger; see ``docs/sky.md``.)
 
-Cost: one ``eval`` per node plus 4·10⁵ per 1024 columns on the horizon row, about
+Cost: one ``eval`` per node plus 2.6·10⁵ per 1024 columns on the horizon row, about
 0.3 s at 1024x513 on 2 cores (1.5 s in a fresh process, compiling the kernels); no
 disk cache is needed.
 
