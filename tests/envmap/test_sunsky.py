@@ -77,6 +77,35 @@ def test_nodes_equal_emitter_away_from_sun_and_horizon(baked, emitters):
     assert np.all(got[dirs[far, 1] < -1e-3] == 0.0)  # Hosek–Wilkie has no ground
 
 
+def test_random_directions_within_bilinear_error(baked, emitters):
+    """Between nodes the baked map is Mitsuba's bilinear interpolant of point samples: off
+    the sun (> 3°) and the horizon (> 5°) it matches eval to the interpolation bound."""
+    from shref.envmap.latlong import latlong_uv
+
+    rng = np.random.default_rng(2)
+    d = rng.normal(size=(20000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    keep = (d[:, 1] > math.sin(math.radians(5.0))) & (
+        d @ baked.sun_direction < math.cos(math.radians(3.0)))
+    d = d[keep]
+    f = evaluate_emitter(emitters["full"], d)
+    u, v = latlong_uv(d)
+    th, ph = math.pi * v, 2 * math.pi * u
+
+    def at(t, p):
+        return evaluate_emitter(emitters["full"], np.stack(
+            [np.sin(p) * np.sin(t), np.cos(t), -np.cos(p) * np.sin(t)], -1))
+
+    h, dp = math.pi / (baked.height - 1), 2 * math.pi / baked.width
+    f_tt = (at(th + h, ph) - 2 * f + at(th - h, ph)) / h**2
+    f_pp = (at(th, ph + dp) - 2 * f + at(th, ph - dp)) / dp**2
+    # bilinear interpolation error <= Δθ²/8 max|f_θθ| + Δφ²/8 max|f_φφ| over the cell; the
+    # cell-wide central differences estimate them, x2 for max vs estimate, plus float32
+    # storage (1e-6); measured max ratio 0.61 of this bound
+    tol = 2 * (h * h / 8 * np.abs(f_tt) + dp * dp / 8 * np.abs(f_pp)) + 1e-6 * f
+    assert np.all(np.abs(baked.radiance(d) - f) <= tol)
+
+
 def test_sun_is_a_uniform_disk(emitters, baked):
     s = baked.sun_direction
     e1, e2 = _cone_frame(s)
