@@ -1,0 +1,120 @@
+"""``export`` and ``import_coefficients``: shref's coefficients to and from peers' forms."""
+
+from __future__ import annotations
+
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+
+from ..conventions import CONVENTIONS, get_convention
+from ..conventions.base import Convention, from_native, to_native
+from ..errors import ShrefInputError
+from ..sh.coefficients import SHCoefficients
+from ..sh.rotation import change_frame
+from .documents import DOCUMENT_FORMATS
+from .shader import SHADER_LANGUAGES, read_shader, shader_source
+
+__all__ = ["export", "import_coefficients", "FORMATS", "evaluation_returns"]
+
+#: Format names beyond the convention names: seed JSON, three.js JSON, shader functions.
+FORMATS = {"seed": "seed", "json": "threejs", "glsl": "glsl", "hlsl": "hlsl"}
+
+_RETURNS = {
+    "radiance": "radiance L (per channel, as in the map)",
+    "irradiance": "irradiance E = integral of L max(0, n.w) dw (not divided by pi)",
+    "exitant": "E/pi: radiance leaving a white Lambertian surface",
+}
+
+
+def evaluation_returns(conv: Convention) -> str:
+    """What the engine's evaluation of the exported form returns, in words."""
+    if conv.quantity == "radiance" and conv.name in ("threejs", "rh2001", "google-sh"):
+        return f"{_RETURNS['irradiance']} via {conv.engine_evaluation.split(':')[0]}; " \
+               f"the stored numbers themselves reconstruct {_RETURNS['radiance']}"
+    return _RETURNS[conv.quantity]
+
+
+def _metadata(sh: SHCoefficients, conv: Convention) -> dict:
+    from .. import __version__
+
+    return {"shref_version": __version__, "quantity": conv.quantity,
+            "evaluation_returns": evaluation_returns(conv), "convention": conv.describe(),
+            "source_order": sh.order, "provenance": sh.provenance}
+
+
+def export(sh: SHCoefficients, convention: str | Convention, *,
+           quantity: str | None = None) -> str:
+    """Text of ``sh`` in the form a peer consumes.
+
+    Parameters
+    ----------
+    sh
+        shref coefficients (radiance, or already the target quantity).
+    convention
+        A :data:`~shref.conventions.CONVENTIONS` name, a user convention (.toml/.json
+        path or :class:`Convention`), or a format of :data:`FORMATS`: ``"seed"``,
+        ``"json"`` (three.js LightProbe), ``"glsl"``, ``"hlsl"``.
+    quantity
+        What the exported evaluation returns, where the form allows a choice
+        (``"irradiance"`` or ``"exitant"`` for seed, glsl, hlsl).
+
+    Returns
+    -------
+    str
+        The document; it states the quantity its evaluation returns.
+    """
+    name = FORMATS.get(convention, convention) if isinstance(convention, str) else convention
+    if name in SHADER_LANGUAGES:
+        q = quantity or "irradiance"
+        if q not in ("irradiance", "exitant", "radiance"):
+            raise ShrefInputError(f"shader quantity must be irradiance or exitant, not {q!r}")
+        try:
+            c = sh.converted(q)
+        except ValueError as exc:
+            raise ShrefInputError(str(exc)) from None
+        frame = np.eye(3)
+        coeffs = change_frame(c.coefficients, sh.world_to_basis @ frame.T)
+        header = [f"shref {name.upper()} export, order {sh.order}",
+                  f"shref_sh_{q}(n) returns {_RETURNS[q]} at the unit world normal n"]
+        return shader_source(coeffs, language=name, quantity=q, world_to_dirn=frame,
+                             header=header)
+    conv = get_convention(name).with_quantity(quantity)
+    native = to_native(sh, conv)
+    writer, _ = DOCUMENT_FORMATS[conv.file_format]
+    return writer(native, conv, _metadata(sh, conv))
+
+
+def import_coefficients(path: str | PathLike, convention: str | Convention) -> SHCoefficients:
+    """Read a file written in ``convention`` (or format) back into shref's coefficients.
+
+    The file's own ``quantity`` and ``world_to_dirn`` (seed JSON, shader headers, shref
+    JSON) override the convention's defaults. ``ShrefInputError`` names the file and the
+    problem (malformed content, a count that is not (L+1)², an unknown convention).
+    """
+    p = Path(path)
+    name = FORMATS.get(convention, convention) if isinstance(convention, str) else convention
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ShrefInputError("no such file", p) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ShrefInputError(f"cannot read: {exc}", p) from None
+    if name in SHADER_LANGUAGES:
+        values, over = read_shader(text, p)
+        conv = CONVENTIONS["shref"]
+    else:
+        conv = get_convention(name)
+        _, reader = DOCUMENT_FORMATS[conv.file_format]
+        values, over = reader(text, p, conv)
+    if "quantity" in over and over["quantity"] != conv.quantity:
+        if over["quantity"] not in conv.quantities:
+            raise ShrefInputError(f"quantity {over['quantity']!r} is not one the "
+                                  f"{conv.name} form carries ({', '.join(conv.quantities)})", p)
+        conv = conv.with_quantity(over["quantity"])
+    if "world_to_dirn" in over:
+        try:
+            conv = conv.with_frame(np.array(over["world_to_dirn"], dtype=np.float64))
+        except (TypeError, ValueError) as exc:
+            raise ShrefInputError(f"bad world_to_dirn: {exc}", p) from None
+    return from_native(values, conv, path=p, provenance={"imported_from": str(p)})

@@ -1,0 +1,239 @@
+"""Writers and readers of each convention's file form (``Convention.file_format``).
+
+A writer takes the peer's stored numbers T (K, 3) in slot order, the convention and a
+metadata dict (written as ``"shref"`` where the format allows it, as comments otherwise)
+and returns text; a reader returns (T, overrides) where ``overrides`` may carry the file's
+own ``quantity`` and ``world_to_dirn``. Numbers are written with ``repr`` so that a round
+trip is exact.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+
+from ..conventions.base import POLYNOMIAL_CONSTANTS, Convention, phase_signs
+from ..errors import ShrefInputError
+from ..sh.coefficients import FORMAT_ID, SHCoefficients
+
+__all__ = ["DOCUMENT_FORMATS", "coefficient_label"]
+
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+BABYLON_KEYS = ("l00", "l1_1", "l10", "l11", "l2_2", "l2_1", "l20", "l21", "l22")
+
+
+def coefficient_label(k: int) -> str:
+    """``L00``, ``L1m1``, ``L10``, ... for shref index k (R&H / Rost names)."""
+    import math
+
+    l = math.isqrt(k)  # noqa: E741
+    m = k - l * (l + 1)
+    return f"L{l}{'m' if m < 0 else ''}{abs(m)}"
+
+
+def _dumps(doc) -> str:
+    return json.dumps(doc, indent=1, allow_nan=False) + "\n"
+
+
+def _json(text: str, path):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ShrefInputError(f"invalid JSON at line {exc.lineno}: {exc.msg}", path) from None
+
+
+def _triples(value, path, what="coefficients") -> np.ndarray:
+    try:
+        t = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ShrefInputError(f"'{what}' must be a list of [r, g, b] numbers", path) from None
+    if t.ndim != 2 or t.shape[1] != 3:
+        raise ShrefInputError(f"'{what}' must be a list of [r, g, b] triples, got shape "
+                              f"{t.shape}", path)
+    return t
+
+
+def _need(doc, key, path):
+    if not isinstance(doc, dict) or key not in doc:
+        raise ShrefInputError(f"missing {key!r}", path)
+    return doc[key]
+
+
+# -- shref's own JSON -------------------------------------------------------------------
+def _write_shref(t, conv: Convention, meta):
+    sh = SHCoefficients(t, quantity=conv.quantity, provenance=meta.get("provenance", {}))
+    return _dumps(sh.to_json_dict())
+
+
+def _read_shref(text, path, conv):
+    doc = _json(text, path)
+    if isinstance(doc, dict) and doc.get("format") != FORMAT_ID:
+        raise ShrefInputError(f"'format' must be {FORMAT_ID!r}", path)
+    sh = SHCoefficients.from_json_dict(doc, path=path)
+    if not np.allclose(sh.world_to_basis, np.eye(3)):
+        from ..sh.rotation import change_frame
+
+        return change_frame(sh.coefficients, sh.world_to_basis), {"quantity": sh.quantity}
+    return sh.coefficients, {"quantity": sh.quantity}
+
+
+# -- the seed's JSON --------------------------------------------------------------------
+def _write_seed(t, conv, meta):
+    return _dumps({"coefficients": t.tolist(), "quantity": conv.quantity,
+                   "world_to_dirn": conv.world_to_dirn.tolist(), "shref": meta})
+
+
+def _read_seed(text, path, conv):
+    doc = _json(text, path)
+    t = _triples(_need(doc, "coefficients", path), path)
+    over = {"quantity": _need(doc, "quantity", path)}
+    if "world_to_dirn" in doc:
+        over["world_to_dirn"] = doc["world_to_dirn"]
+    return t, over
+
+
+# -- three.js LightProbe JSON -----------------------------------------------------------
+def _write_threejs(t, conv, meta):
+    return _dumps({"type": "LightProbe", "sh": t.ravel().tolist(), "intensity": 1.0,
+                   "shref": meta})
+
+
+def _read_threejs(text, path, conv):
+    doc = _json(text, path)
+    if isinstance(doc, dict) and "object" in doc and isinstance(doc["object"], dict):
+        doc = doc["object"]  # a whole Object3D.toJSON() document
+    flat = np.array(_need(doc, "sh", path), dtype=np.float64).ravel()
+    if flat.size % 3:
+        raise ShrefInputError(f"'sh' must hold 3 numbers per coefficient, got {flat.size}",
+                              path)
+    intensity = float(doc.get("intensity", 1.0))
+    return flat.reshape(-1, 3) * intensity, {}
+
+
+# -- google/spherical-harmonics: a plain list of RGB triples ----------------------------
+def _write_coefficients(t, conv, meta):
+    return _dumps({"coefficients": t.tolist(), "shref": meta})
+
+
+def _read_coefficients(text, path, conv):
+    doc = _json(text, path)
+    value = doc if isinstance(doc, list) else _need(doc, "coefficients", path)
+    return _triples(value, path), {}
+
+
+# -- Babylon.js SphericalHarmonics ------------------------------------------------------
+def _write_babylon(t, conv, meta):
+    doc = {key: t[i].tolist() for i, key in enumerate(BABYLON_KEYS)}
+    doc.update({"preScaled": False, "shref": meta})
+    return _dumps(doc)
+
+
+def _read_babylon(text, path, conv):
+    doc = _json(text, path)
+    t = _triples([_need(doc, key, path) for key in BABYLON_KEYS], path)
+    if doc.get("preScaled", False):  # basis constants (with CS signs) folded in
+        t = t / (phase_signs(2) * POLYNOMIAL_CONSTANTS)[:, None]
+    return t, {}
+
+
+# -- Unity SphericalHarmonicsL2 (channel-major) -----------------------------------------
+def _write_unity(t, conv, meta):
+    return _dumps({"sh": t.T.tolist(), "layout": "sh[channel][coefficient]", "shref": meta})
+
+
+def _read_unity(text, path, conv):
+    doc = _json(text, path)
+    rows = np.array(_need(doc, "sh", path), dtype=np.float64)
+    if rows.shape != (3, 9):
+        raise ShrefInputError(f"'sh' must be 3 rows (r, g, b) of 9 numbers, got shape "
+                              f"{rows.shape}", path)
+    return rows.T.copy(), {}
+
+
+# -- user conventions -------------------------------------------------------------------
+def _write_generic(t, conv, meta):
+    values = t.T.tolist() if conv.channel_layout == "channel-major" else t.tolist()
+    return _dumps({"convention": conv.name, "quantity": conv.quantity,
+                   "channel_layout": conv.channel_layout, "coefficients": values,
+                   "shref": meta})
+
+
+def _read_generic(text, path, conv):
+    doc = _json(text, path)
+    value = _need(doc, "coefficients", path)
+    if conv.channel_layout == "channel-major":
+        rows = np.array(value, dtype=np.float64)
+        if rows.ndim != 2 or rows.shape[0] != 3:
+            raise ShrefInputError("channel-major 'coefficients' must be 3 rows", path)
+        t = rows.T.copy()
+    else:
+        t = _triples(value, path)
+    over = {"quantity": doc["quantity"]} if "quantity" in doc else {}
+    return t, over
+
+
+# -- text forms -------------------------------------------------------------------------
+def _comment_lines(meta, prefix):
+    out = [f"{prefix} shref export: {meta['convention']['name']}",
+           f"{prefix} evaluation returns: {meta['evaluation_returns']}",
+           f"{prefix} stored quantity: {meta['quantity']} "
+           f"(folded constants: {meta['convention']['folded_constants']})",
+           f"{prefix} world_to_dirn: {json.dumps(meta['convention']['world_to_dirn'])}"]
+    return out
+
+
+def _write_filament(t, conv, meta):
+    lines = _comment_lines(meta, "//")
+    for k, row in enumerate(t):
+        lines.append(f"({float(row[0])!r}, {float(row[1])!r}, {float(row[2])!r}); // {coefficient_label(k)}")
+    return "\n".join(lines) + "\n"
+
+
+def _read_filament(text, path, conv):
+    body = "\n".join(line.split("//", 1)[0] for line in text.splitlines())
+    rows = re.findall(rf"\(\s*({_NUMBER})\s*,\s*({_NUMBER})\s*,\s*({_NUMBER})\s*\)", body)
+    if not rows:
+        raise ShrefInputError("no '(r, g, b)' coefficient lines found", path)
+    return np.array(rows, dtype=np.float64), {}
+
+
+def _write_rh(t, conv, meta):
+    lines = _comment_lines(meta, "#")
+    for k, row in enumerate(t):
+        lines.append(f"{coefficient_label(k)} {float(row[0])!r} {float(row[1])!r} {float(row[2])!r}")
+    return "\n".join(lines) + "\n"
+
+
+def _read_rh(text, path, conv):
+    found = {}
+    for n, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        m = re.fullmatch(rf"(L\d+m?\d+)\s*[:=]?\s*({_NUMBER})[\s,]+({_NUMBER})[\s,]+"
+                         rf"({_NUMBER})", line)
+        if not m:
+            raise ShrefInputError(f"line {n}: expected 'Llm r g b', got {line!r}", path)
+        found[m.group(1)] = [float(v) for v in m.groups()[1:]]
+    count = len(found)
+    labels = [coefficient_label(k) for k in range(count)]
+    missing = [lab for lab in labels if lab not in found]
+    if missing or count == 0:
+        raise ShrefInputError(f"coefficient labels missing: {missing or ['L00']}", path)
+    return np.array([found[lab] for lab in labels]), {}
+
+
+#: file_format -> (writer, reader)
+DOCUMENT_FORMATS = {
+    "shref-json": (_write_shref, _read_shref),
+    "seed-json": (_write_seed, _read_seed),
+    "threejs-json": (_write_threejs, _read_threejs),
+    "coefficients-json": (_write_coefficients, _read_coefficients),
+    "babylon-json": (_write_babylon, _read_babylon),
+    "unity-json": (_write_unity, _read_unity),
+    "generic-json": (_write_generic, _read_generic),
+    "filament-text": (_write_filament, _read_filament),
+    "rh-text": (_write_rh, _read_rh),
+}
