@@ -16,6 +16,9 @@ __all__ = ["main", "COMMANDS"]
 #: subcommand name -> module (relative to shref.cli)
 COMMANDS = {
     "project": ".project",
+    "export": ".export",
+    "import": ".import_",
+    "diagnose": ".diagnose",
 }
 
 

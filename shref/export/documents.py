@@ -187,7 +187,8 @@ def _comment_lines(meta, prefix):
 def _write_filament(t, conv, meta):
     lines = _comment_lines(meta, "//")
     for k, row in enumerate(t):
-        lines.append(f"({float(row[0])!r}, {float(row[1])!r}, {float(row[2])!r}); // {coefficient_label(k)}")
+        r, g, b = (float(v) for v in row)
+        lines.append(f"({r!r}, {g!r}, {b!r}); // {coefficient_label(k)}")
     return "\n".join(lines) + "\n"
 
 
@@ -202,7 +203,8 @@ def _read_filament(text, path, conv):
 def _write_rh(t, conv, meta):
     lines = _comment_lines(meta, "#")
     for k, row in enumerate(t):
-        lines.append(f"{coefficient_label(k)} {float(row[0])!r} {float(row[1])!r} {float(row[2])!r}")
+        r, g, b = (float(v) for v in row)
+        lines.append(f"{coefficient_label(k)} {r!r} {g!r} {b!r}")
     return "\n".join(lines) + "\n"
 
 

@@ -111,7 +111,7 @@ def shader_source(coefficients: np.ndarray, *, language: str, quantity: str,
     else:
         lines.append(f"{const} {vec3} SHREF_C[{k}] = {{{items}}};")
     lines.append(f"{vec3} shref_sh_{quantity}({vec3} n) {{")
-    for axis, row in zip("xyz", f):
+    for axis, row in zip("xyz", f, strict=True):
         lines.append(f"    float {axis} = {_literal(row[0])} * n.x + {_literal(row[1])} * n.y"
                      f" + {_literal(row[2])} * n.z;")
     for name, expr in tape:

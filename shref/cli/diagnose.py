@@ -1,0 +1,38 @@
+"""``shref diagnose``: which convention (and which mistake) explains someone's coefficients."""
+
+from __future__ import annotations
+
+import json
+
+from .common import add_envmap_options, envmap_from_args
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("diagnose", help="explain another tool's coefficients of a known map")
+    p.add_argument("coefficients", help="their coefficients (JSON, or text with r g b "
+                                        "per coefficient, or a convention's file form)")
+    p.add_argument("--envmap", required=True, help="the map they were computed from")
+    p.add_argument("--convention", default="guess",
+                   help="guess (default) or the convention they meant to use")
+    p.add_argument("-o", "--output", default=None, help="write the diagnosis as JSON")
+    add_envmap_options(p)
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    from .._atomic import atomic_write_text
+    from ..conventions import get_convention
+    from ..conventions.diagnose import diagnose, read_raw_coefficients
+    from ..sh import project
+    from ..sh.basis import order_from_count
+
+    if args.convention != "guess":
+        get_convention(args.convention)  # unknown names fail before any work
+    theirs = read_raw_coefficients(args.coefficients, args.convention)
+    env = envmap_from_args(args.envmap, args)
+    reference = project(env, order_from_count(theirs.shape[0]))
+    result = diagnose(theirs, reference, convention=args.convention)
+    print(result.message)
+    if args.output:
+        atomic_write_text(args.output, json.dumps(result.to_json(), indent=1) + "\n")
+    return 0 if result.explained else 1

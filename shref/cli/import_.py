@@ -1,0 +1,22 @@
+"""``shref import``: a peer's coefficients file -> shref coefficients JSON."""
+
+from __future__ import annotations
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("import", help="read a peer's coefficients into shref's JSON")
+    p.add_argument("file", help="coefficients in the peer's form")
+    p.add_argument("--convention", required=True,
+                   help="convention name, seed, json (three.js), glsl, hlsl, or a "
+                        ".toml/.json convention file")
+    p.add_argument("-o", "--output", required=True, help="shref coefficients JSON to write")
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    from ..export import import_coefficients
+
+    sh = import_coefficients(args.file, args.convention)
+    path = sh.save(args.output)
+    print(f"wrote {path} (order {sh.order}, quantity {sh.quantity}, from {args.convention})")
+    return 0
