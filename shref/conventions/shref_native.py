@@ -1,6 +1,6 @@
 """shref's own convention: orthonormal real SH, CS phase, index l(l+1)+m, Mitsuba world.
 
-Definition: :mod:`shref.sh.basis` and :mod:`shref.sh.coefficients` (identical to
+Definition: shref/sh/basis.py and shref/sh/coefficients.py (identical to
 ``drjit.sh_eval``, polar axis world +Z); any order; radiance, irradiance or E/π.
 """
 

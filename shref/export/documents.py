@@ -63,7 +63,8 @@ def _need(doc, key, path):
 
 # -- shref's own JSON -------------------------------------------------------------------
 def _write_shref(t, conv: Convention, meta):
-    sh = SHCoefficients(t, quantity=conv.quantity, provenance=meta.get("provenance", {}))
+    prov = {**meta.get("provenance", {}), "evaluation_returns": meta["evaluation_returns"]}
+    sh = SHCoefficients(t, quantity=conv.quantity, provenance=prov)
     return _dumps(sh.to_json_dict())
 
 
