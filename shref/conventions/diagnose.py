@@ -37,7 +37,7 @@ from ..sh.rotation import change_frame
 from .base import SEED_ORDERING, Convention, to_native
 
 __all__ = ["diagnose", "Diagnosis", "Hypothesis", "signed_permutations", "read_raw_coefficients",
-           "EXPLAINED_RESIDUAL", "describe_frame"]
+           "EXPLAINED_RESIDUAL", "describe_frame", "frame_mapping"]
 
 #: Largest relative residual that counts as "explained" (see the module docstring).
 EXPLAINED_RESIDUAL = 0.05
@@ -46,10 +46,10 @@ EXPLAINED_RESIDUAL = 0.05
 #: independent projections of the same map (module docstring).
 SCALE_TOLERANCE = 0.01
 
-_NAMED_SCALES = (("1/pi", 1 / math.pi), ("pi", math.pi), ("4pi", 4 * math.pi),
-                 ("1/(4pi)", 1 / (4 * math.pi)), ("2pi", 2 * math.pi),
-                 ("1/(2pi)", 1 / (2 * math.pi)), ("sqrt(4pi)", math.sqrt(4 * math.pi)),
-                 ("1/sqrt(4pi)", 1 / math.sqrt(4 * math.pi)))
+_NAMED_SCALES = (("1/π", 1 / math.pi), ("π", math.pi), ("4π", 4 * math.pi),
+                 ("1/(4π)", 1 / (4 * math.pi)), ("2π", 2 * math.pi),
+                 ("1/(2π)", 1 / (2 * math.pi)), ("√(4π)", math.sqrt(4 * math.pi)),
+                 ("1/√(4π)", 1 / math.sqrt(4 * math.pi)))
 
 
 def signed_permutations() -> list[np.ndarray]:
@@ -178,6 +178,16 @@ def describe_frame(q: np.ndarray, reference: str) -> str | None:
     return " and ".join(parts)
 
 
+def frame_mapping(q: np.ndarray, reference: str) -> str:
+    """Their (x, y, z) in terms of the reference's axes, e.g. "(−z, y, −x) of shref's"."""
+    q = np.rint(np.asarray(q)).astype(int)
+    terms = []
+    for i in range(3):
+        j = int(np.nonzero(q[i])[0][0])
+        terms.append(("−" if q[i, j] < 0 else "") + _AXES[j])
+    return f"their (x, y, z) = ({', '.join(terms)}) of {reference}'s"
+
+
 def _differences(best: Hypothesis, ref: Convention, order: int) -> list[str]:
     diffs = []
     frame = describe_frame(best.world_to_dirn @ ref.world_to_dirn.T, ref.name)
@@ -200,7 +210,7 @@ def _differences(best: Hypothesis, ref: Convention, order: int) -> list[str]:
     ratio = best.scale / ref_scale
     if best.cosine_folded and not ref_cos:
         phrase = _scale_phrase(ratio)
-        if phrase == "1/pi folded in":
+        if phrase == "1/π folded in":
             diffs.append("Â_l/π folded in (E/π instead of radiance)")
         else:
             diffs.append("Â_l folded in (irradiance instead of radiance)")
@@ -299,6 +309,11 @@ def diagnose(theirs, reference: SHCoefficients, *, convention: str | Convention 
     else:
         also = f" (equivalently: {', '.join(same_as)})" if same_as else ""
         message = f"your coefficients match {ref_name}'s convention{also} ({fit})"
+    if explained:
+        ref_frame = usable[j].world_to_dirn
+        q = best.world_to_dirn @ ref_frame.T
+        if not np.allclose(q, np.eye(3)):
+            message += f"; {frame_mapping(q, ref_name)}"
     if explained and next_best.residual < 2 * best.residual + 1e-3:
         message += "; the next best fits almost as well, so the map may not pin this down"
     return Diagnosis(best, next_best, ref_name, explained, tuple(diffs), message)

@@ -120,9 +120,9 @@ def test_registry_documents_sources():
 
 def test_frame_is_applied_exactly():
     """Exported coefficients under a rotated frame evaluate to the same function."""
-    from shref.sh.basis import real_sh
-
     from conftest import random_normals
+
+    from shref.sh.basis import real_sh
 
     sh = random_radiance(4, 9)
     q, _ = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))
