@@ -13,12 +13,16 @@ and Â_l together cover the peers' folded-constant families: none, Â_l, Â_l/π
 constants, Â_l/π × basis constants.
 
 **Threshold.** r < :data:`EXPLAINED_RESIDUAL` = 0.05 counts as explained. Independent
-projections of the same map agree far better than that: the R&H 2001 two-digit Grace table
-fits shref's projection with r ≈ 0.6 %, Rost's Uffizi table with r ≈ 0.4 % (tests), and
-MANIFEST.md finds the wrong signed permutations of those maps at 4–5 % of the largest
-coefficient, i.e. well above 5 % in r once all coefficients count. Random numbers cannot
-fit: for K × 3 = 27 independent normal numbers the best of the ~400 hypotheses leaves
-r ≳ 0.5 (the test measures it over many seeds), a factor 10 above the threshold.
+projections of the same map agree to about 1 %: the R&H 2001 two-digit Grace table fits
+shref's projection with r = 0.83 %, Rost's Uffizi table with r = 0.38 % (tests), and
+GROUNDWORK.md measures 1.5 % irradiance error from misplaced rows at 128×64, the kind of
+quadrature difference another tool may make. 5 % leaves a factor 3–6 for such
+differences. Random numbers cannot fit: for K × 3 = 27 independent normal numbers the best
+of the 384 hypotheses leaves r ≳ 0.5 (the test asserts > 0.3 over 40 seeds), a factor 10
+above the threshold. The threshold says *whether* a convention explains the numbers; the
+ranking says *which*: a wrong frame can also fall under 5 % for a nearly symmetric map
+(Uffizi: next best 3.4 %), so the report gives the next best and warns when it is within a
+factor 2 of the best.
 """
 
 from __future__ import annotations
@@ -266,11 +270,11 @@ def diagnose(theirs, reference: SHCoefficients, *, convention: str | Convention 
     ref = reference.truncated(order)
     base = change_frame(ref.coefficients, ref.world_to_basis)
 
+    families = [(fam, _convention(np.eye(3), *fam, order)) for fam in _families(order)]
     hyps = []
     for p in signed_permutations():
         rotated = SHCoefficients(change_frame(base, p.T))
-        for normalisation, phase, ordering, cosine in _families(order):
-            conv = _convention(np.eye(3), normalisation, phase, ordering, cosine, order)
+        for (normalisation, phase, ordering, cosine), conv in families:
             pred = to_native(rotated, conv)
             pp = float(np.sum(pred * pred))
             s = float(np.sum(pred * t)) / pp if pp > 0 else 0.0
