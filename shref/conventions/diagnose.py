@@ -18,7 +18,8 @@ shref's projection with r = 0.83 %, Rost's Uffizi table with r = 0.38 % (tests),
 GROUNDWORK.md measures 1.5 % irradiance error from misplaced rows at 128×64, the kind of
 quadrature difference another tool may make. 5 % leaves a factor 3–6 for such
 differences. Random numbers cannot fit: for K × 3 = 27 independent normal numbers the best
-of the 384 hypotheses leaves r ≳ 0.5 (the test asserts > 0.3 over 40 seeds), a factor 10
+of the 384 hypotheses leaves r ≳ 0.5 (measured minimum 0.54 over 200 seeds; the test
+asserts > 0.3 over 40 seeds), a factor 10
 above the threshold. The threshold says *whether* a convention explains the numbers; the
 ranking says *which*: a wrong frame can also fall under 5 % for a nearly symmetric map
 (Uffizi: next best 3.4 %), so the report gives the next best and warns when it is within a
