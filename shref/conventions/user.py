@@ -77,8 +77,11 @@ def load_convention_file(path: str | PathLike) -> Convention:
     except (OSError, UnicodeDecodeError) as exc:
         raise ShrefInputError(f"cannot read: {exc}", p) from None
     if p.suffix.lower() == ".toml":
-        import tomllib
-
+        try:
+            import tomllib
+        except ImportError:  # Python 3.10
+            raise ShrefInputError("reading TOML needs Python >= 3.11; describe the "
+                                  "convention in JSON instead", p) from None
         try:
             doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
