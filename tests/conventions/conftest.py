@@ -1,26 +1,11 @@
-"""Shared helpers for the convention tests: random coefficients and normals."""
+"""Fixtures for the convention tests."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
+from conv_helpers import random_radiance
 
 from shref.sh import SHCoefficients
-
-
-def random_radiance(order: int, seed: int) -> SHCoefficients:
-    """Generic radiance coefficients: no symmetry, bands of decreasing size."""
-    rng = np.random.default_rng(seed)
-    from shref.sh.basis import band_of
-
-    c = rng.normal(size=((order + 1) ** 2, 3)) / (1.0 + band_of(order))[:, None]
-    c[0] += 2.0
-    return SHCoefficients(c, provenance={"test": "random", "seed": seed})
-
-
-def random_normals(n: int, seed: int) -> np.ndarray:
-    v = np.random.default_rng(seed).normal(size=(n, 3))
-    return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
 @pytest.fixture

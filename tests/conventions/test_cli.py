@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import random_radiance
+from conv_helpers import random_radiance
 
 from shref.cli import main
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import random_radiance
+from conv_helpers import random_radiance
 
 from shref.conventions import CONVENTIONS, to_native
 from shref.conventions.diagnose import (

@@ -15,7 +15,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from conftest import random_normals, random_radiance
+from conv_helpers import random_normals, random_radiance
 
 from shref.export import export
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_radiance
+from conv_helpers import random_radiance
 
 from shref.conventions import CONVENTIONS, get_convention
 from shref.conventions.base import Convention, from_native, to_native
@@ -120,7 +120,7 @@ def test_registry_documents_sources():
 
 def test_frame_is_applied_exactly():
     """Exported coefficients under a rotated frame evaluate to the same function."""
-    from conftest import random_normals
+    from conv_helpers import random_normals
 
     from shref.sh.basis import real_sh
 
