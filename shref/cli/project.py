@@ -9,20 +9,35 @@ def add_parser(sub) -> None:
     p = sub.add_parser("project", help="project an environment map onto SH (radiance)")
     p.add_argument("envmap", help="image file or builtin:NAME")
     p.add_argument("--order", type=int, required=True, help="highest SH band L")
-    p.add_argument("--method", default="quadrature", help="quadrature (default) or montecarlo")
-    p.add_argument("--samples", type=int, default=None, help="Monte Carlo sample count")
+    p.add_argument("--method", default="quadrature",
+                   help="quadrature (default, exact) or montecarlo")
+    p.add_argument("--samples", type=int, default=None,
+                   help="Monte Carlo sample count (default 2^20)")
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
-    p.add_argument("--window", default=None, help="window against ringing")
+    p.add_argument("--sampling", default=None,
+                   help="Monte Carlo sampling: importance (default), stratified or uniform")
+    p.add_argument("--window", default=None,
+                   help="window against ringing: hann[:w], lanczos[:w], laplacian:strength, "
+                        "dering[:irradiance|radiance]")
     p.add_argument("-o", "--output", required=True, help="coefficients JSON to write")
     add_envmap_options(p)
     p.set_defaults(handler=run)
 
 
 def run(args) -> int:
-    from ..sh import project
+    from ..errors import ShrefInputError
+    from ..sh import SAMPLINGS, project
 
+    method = args.method
+    if args.sampling is not None:
+        if method != "montecarlo":
+            raise ShrefInputError("--sampling applies to --method montecarlo only")
+        if args.sampling not in SAMPLINGS:
+            raise ShrefInputError(f"unknown --sampling {args.sampling!r}; choose one of "
+                                  f"{', '.join(SAMPLINGS)}")
+        method = f"montecarlo-{args.sampling}"
     env = envmap_from_args(args.envmap, args)
-    sh = project(env, args.order, method=args.method, samples=args.samples, seed=args.seed,
+    sh = project(env, args.order, method=method, samples=args.samples, seed=args.seed,
                  window=args.window)
     path = sh.save(args.output)
     print(f"wrote {path} (order {sh.order}, {sh.coefficients.shape[0]} RGB coefficients)")

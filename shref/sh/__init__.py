@@ -3,7 +3,9 @@
 from .basis import coefficient_count, real_sh
 from .coefficients import SHCoefficients, load_coefficients
 from .irradiance import cosine_lobe_coefficients
+from .montecarlo import SAMPLINGS, project_montecarlo  # registers the "montecarlo" methods
 from .project import MAX_ORDER, PROJECTION_METHODS, project
+from .windows import WINDOWS, apply_window, reconstruction_minimum
 
 __all__ = [
     "SHCoefficients",
@@ -14,4 +16,9 @@ __all__ = [
     "real_sh",
     "coefficient_count",
     "cosine_lobe_coefficients",
+    "project_montecarlo",
+    "SAMPLINGS",
+    "WINDOWS",
+    "apply_window",
+    "reconstruction_minimum",
 ]

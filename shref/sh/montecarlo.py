@@ -378,7 +378,7 @@ def _sums_drjit(envmap: LatLongEnvMap, plan: Plan, order: int, seed: int, batch:
         end_o = dr.opaque(u32, end)
         acc0 = [dr.zeros(f64, lanes) for _ in range(n_acc)]
 
-        def cond(idx, *acc):
+        def cond(idx, *acc, end_o=end_o):
             return idx < end_o
 
         def body(idx, *acc):
