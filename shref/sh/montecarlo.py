@@ -294,20 +294,25 @@ def _sums_drjit(envmap: LatLongEnvMap, plan: Plan, order: int, seed: int, batch:
     strat = plan.sampling == "stratified"
     imp = plan.sampling == "importance"
     texels = ns.Float32(np.ascontiguousarray(envmap.data, dtype=np.float32).ravel())
-    wd = dr.opaque(i32, envmap.width)
-    hm1 = dr.opaque(i32, envmap.height - 1)
-    mtx = [[dr.opaque(f64, float(envmap.to_world[a, b])) for b in range(3)] for a in range(3)]
-    seed_hash = _pcg_hash(dr.opaque(u32, seed))
+    # Every scalar input lives in one of two parameter arrays read by gather: the kernel's
+    # IR (and hash) is the same for any map size, frame, seed and sample count.
+    upar = u32([envmap.width, envmap.height - 1, seed, plan.units, plan.q, plan.rem,
+                max(plan.q, 1), plan.width, 0 if plan.starts is None else plan.starts.size])
+    fpar = f64(np.asarray(envmap.to_world, dtype=np.float64).ravel())
+    wd = i32(dr.gather(u32, upar, 0))
+    hm1 = i32(dr.gather(u32, upar, 1))
+    mtx = [[dr.gather(f64, fpar, 3 * a + b) for b in range(3)] for a in range(3)]
+    seed_hash = _pcg_hash(dr.gather(u32, upar, 2))
     if strat:
-        k_units = dr.opaque(u32, plan.units)
-        sq, srem = dr.opaque(u32, plan.q), dr.opaque(u32, plan.rem)
-        sq_div = dr.opaque(u32, max(plan.q, 1))
+        k_units = dr.gather(u32, upar, 3)
+        sq, srem = dr.gather(u32, upar, 4), dr.gather(u32, upar, 5)
+        sq_div = dr.gather(u32, upar, 6)
     if imp:
         starts = u32(plan.starts)
         weights = f64(plan.weight)
         cos_rows = f64(plan.cos_rows)
-        g_w = dr.opaque(u32, plan.width)
-        n_cells = plan.starts.size
+        g_w = dr.gather(u32, upar, 7)
+        n_cells = dr.gather(u32, upar, 8)
     two_pi = 2.0 * math.pi
 
     def values(ct, phi):
@@ -355,9 +360,14 @@ def _sums_drjit(envmap: LatLongEnvMap, plan: Plan, order: int, seed: int, batch:
             phi = two_pi * (f64(c) + xi2) / f64(n_r)
             return ct, phi, None
         rnd = _u32(idx, 0, seed_hash)
-        # first k with starts[k] > rnd, or the last index if there is none
-        k = dr.binary_search(0, n_cells - 1, lambda k: dr.gather(u32, starts, k) <= rnd)
-        cell = dr.select(dr.gather(u32, starts, k) <= rnd, k, k - 1)
+        # the last cell c with starts[c] <= rnd (starts[0] = 0), by setting the bits of c
+        # from the top: 32 fixed steps, so the kernel does not depend on the cell count
+        cell = u32(0) * idx
+        for bit in range(31, -1, -1):
+            cand = cell + (1 << bit)
+            inside = cand < n_cells
+            ok = inside & (dr.gather(u32, starts, cand, inside) <= rnd)
+            cell = dr.select(ok, cand, cell)
         i, j = cell // g_w, cell % g_w
         z_top = dr.gather(f64, cos_rows, i)
         z_bot = dr.gather(f64, cos_rows, i + 1)
@@ -374,8 +384,9 @@ def _sums_drjit(envmap: LatLongEnvMap, plan: Plan, order: int, seed: int, batch:
     step = dr.opaque(u32, lanes)
     for start in range(0, plan.units, batch):
         end = min(start + batch, plan.units)
-        idx0 = lane + dr.opaque(u32, start)
-        end_o = dr.opaque(u32, end)
+        bounds = u32([start, end])
+        idx0 = lane + dr.gather(u32, bounds, 0)
+        end_o = dr.gather(u32, bounds, 1)
         acc0 = [dr.zeros(f64, lanes) for _ in range(n_acc)]
 
         def cond(idx, *acc, end_o=end_o):

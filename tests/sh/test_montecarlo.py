@@ -181,7 +181,8 @@ def test_non_latlong_map_through_radiance():
         assert "radiance()" in sh.provenance["backend"]
 
 
-def test_no_recompilation_when_only_data_and_seed_change():
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+def test_no_recompilation_when_only_data_and_seed_change(sampling):
     """Map size, pixels, frame, seed and N are kernel inputs, not literals: the traced kernel
     is the same IR (same hash), so Dr.Jit's cache serves it without compiling."""
     import drjit as dr
@@ -191,7 +192,7 @@ def test_no_recompilation_when_only_data_and_seed_change():
 
     def jit_hashes(env, samples, seed):
         dr.kernel_history()  # clear
-        project_montecarlo(env, 2, samples=samples, seed=seed)
+        project_montecarlo(env, 2, samples=samples, seed=seed, sampling=sampling)
         return {k["hash"] for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT}
 
     dr.set_flag(dr.JitFlag.KernelHistory, True)
