@@ -32,7 +32,8 @@ a Fibonacci grid with spacing ≤ π / (8 (L + 1)) (a band-L function varies on 
 π / L, so every basin holds grid points), then a compass search on the tangent plane from
 the :data:`REFINE_CANDIDATES` lowest well-separated grid points, to an angular step of
 10⁻¹⁰ rad. The value returned is the function at a point (an upper bound of the true
-minimum) that differs from the local minimum by O(10⁻²⁰ · |f''|), i.e. by rounding.
+minimum) equal to the local minimum to float64 rounding; the direction is defined only to
+≈ √ε ≈ 10⁻⁸ rad because the function is flat (quadratic) there.
 
 References
 ----------
@@ -240,8 +241,10 @@ def dering_strength(sh: SHCoefficients, *, quantity: str = "irradiance") -> floa
     mini = _Minimiser(sh.order, sh.world_to_basis)
 
     def non_negative(lam: float) -> bool:
-        return bool(np.all(mini.minimum(c * laplacian_factors(sh.order, lam)[bands, None])[0]
-                           >= 0.0))
+        cw = c * laplacian_factors(sh.order, lam)[bands, None]
+        if np.min(mini.basis @ cw) < 0.0:  # a grid point is already negative
+            return False
+        return bool(np.all(mini.minimum(cw)[0] >= 0.0))
 
     if non_negative(0.0):
         return 0.0
