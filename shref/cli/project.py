@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+import warnings
+
 from .common import add_envmap_options, envmap_from_args
 
 
@@ -27,6 +30,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from ..errors import ShrefInputError
     from ..sh import SAMPLINGS, project
+    from ..sh.montecarlo import MonteCarloWarning
 
     method = args.method
     if args.sampling is not None:
@@ -37,8 +41,12 @@ def run(args) -> int:
                                   f"{', '.join(SAMPLINGS)}")
         method = f"montecarlo-{args.sampling}"
     env = envmap_from_args(args.envmap, args)
-    sh = project(env, args.order, method=method, samples=args.samples, seed=args.seed,
-                 window=args.window)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MonteCarloWarning)  # printed below, once, plainly
+        sh = project(env, args.order, method=method, samples=args.samples, seed=args.seed,
+                     window=args.window)
+    if "warning" in sh.provenance:
+        print(f"shref: warning: {sh.provenance['warning']}", file=sys.stderr)
     path = sh.save(args.output)
     print(f"wrote {path} (order {sh.order}, {sh.coefficients.shape[0]} RGB coefficients)")
     return 0

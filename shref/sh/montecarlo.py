@@ -69,6 +69,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+import warnings
 
 import numpy as np
 
@@ -86,6 +87,8 @@ __all__ = [
     "project_montecarlo",
     "uniform_u32",
     "build_plan",
+    "MonteCarloWarning",
+    "MIN_BRIGHT_HITS",
 ]
 
 #: Sample strategies, see the module docstring.
@@ -100,9 +103,16 @@ LUMINANCE_FLOOR = 0.1
 GUIDE_WIDTH = 256
 #: Largest sample count: sample indices are 32-bit counters.
 MAX_SAMPLES = 1 << 31
+#: Fewest expected samples in the brightest half of the energy before a warning: a Poisson
+#: count of 100 has 10 % relative spread, so the variance estimate is good to ~±20 %.
+MIN_BRIGHT_HITS = 100.0
 #: Rec.709 luminance weights (linear RGB).
 _LUMA = np.array([0.2126, 0.7152, 0.0722])
 _TWO32 = float(1 << 32)
+
+
+class MonteCarloWarning(UserWarning):
+    """The samples are too few to resolve the map's bright part: SE not to be trusted."""
 
 
 # -- counter-based RNG (identical on numpy uint32 and Dr.Jit UInt32 arrays) ------------
@@ -155,6 +165,7 @@ class Plan:
     starts: np.ndarray | None = None  # uint32 prefix sums of q_c (exclusive), length cells
     weight: np.ndarray | None = None  # float64 1/pdf = Ω_c 2³² / q_c per cell
     cos_rows: np.ndarray | None = None  # cos θ_i of the node rows
+    bright_hits: float = 0.0  # see _bright_hits
 
 
 def _cell_masses(lum_nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -188,24 +199,58 @@ def build_plan(envmap: EnvMap, samples: int, sampling: str) -> Plan:
         )
     is_ll = isinstance(envmap, LatLongEnvMap)
     frame = envmap.to_world if is_ll else np.eye(3)
+    lum = _guide_luminance(envmap)
     if sampling == "uniform":
-        return Plan(sampling, samples, samples, frame)
+        return Plan(sampling, samples, samples, frame,
+                    bright_hits=_bright_hits(lum, samples, None))
     if sampling == "stratified":
         k = -(-samples // 2)
         rows = max(1, min(k, round(math.sqrt(k / math.pi))))
-        return Plan(sampling, k, 2 * k, frame, rows=rows, q=k // rows, rem=k % rows)
-    if is_ll:
+        return Plan(sampling, k, 2 * k, frame, rows=rows, q=k // rows, rem=k % rows,
+                    bright_hits=_bright_hits(lum, 2 * k, None))
+    starts, weight = _cell_masses(lum)
+    h, w = lum.shape
+    cos_rows = np.cos(np.pi * np.arange(h) / (h - 1))
+    return Plan(sampling, samples, samples, frame, width=w, height=h, starts=starts,
+                weight=weight, cos_rows=cos_rows,
+                bright_hits=_bright_hits(lum, samples, starts))
+
+
+def _guide_luminance(envmap: EnvMap) -> np.ndarray:
+    """|luminance| at the lat-long nodes: the map's own, or a guide grid of radiance()."""
+    if isinstance(envmap, LatLongEnvMap):
         lum = np.abs(envmap.data.astype(np.float64)) @ _LUMA
     else:
         gw = GUIDE_WIDTH
         d = latlong_directions(gw, gw // 2 + 1).reshape(-1, 3)
         lum = (np.abs(envmap.radiance(d)) @ _LUMA).reshape(gw // 2 + 1, gw)
-    lum = np.where(np.isfinite(lum), lum, 0.0)
-    starts, weight = _cell_masses(lum)
+    return np.where(np.isfinite(lum), lum, 0.0)
+
+
+def _bright_hits(lum: np.ndarray, samples: int, starts: np.ndarray | None) -> float:
+    """Expected number of samples landing in the brightest cells that hold half the energy.
+
+    Energy of a cell: mean corner luminance × solid angle. The probability of a cell is its
+    solid angle / 4π (uniform, stratified) or q_c / 2³² (importance, ``starts`` given).
+    """
     h, w = lum.shape
+    right = np.roll(lum, -1, axis=1)
+    mean = 0.25 * (lum[:-1] + right[:-1] + lum[1:] + right[1:])
     cos_rows = np.cos(np.pi * np.arange(h) / (h - 1))
-    return Plan(sampling, samples, samples, frame, width=w, height=h, starts=starts,
-                weight=weight, cos_rows=cos_rows)
+    omega = np.broadcast_to((cos_rows[:-1] - cos_rows[1:])[:, None] * (2 * np.pi / w),
+                            mean.shape).ravel()
+    energy = (mean.ravel() * omega)
+    total = energy.sum()
+    if not total > 0:
+        return float(samples)
+    if starts is None:
+        prob = omega / (4 * np.pi)
+    else:
+        prob = np.diff(np.append(starts.astype(np.float64), _TWO32)) / _TWO32
+    order = np.argsort(-energy, kind="stable")
+    cum = np.cumsum(energy[order])
+    top = order[: int(np.searchsorted(cum, 0.5 * total)) + 1]
+    return float(samples * prob[top].sum())
 
 
 # -- numpy reference ------------------------------------------------------------------
@@ -522,6 +567,13 @@ def project_montecarlo(envmap: EnvMap, order: int, *, samples: int | None = None
                            "delta method for the self-normalised ratio"),
         "backend": used,
     }
+    prov["bright_hits"] = plan.bright_hits
+    if plan.bright_hits < MIN_BRIGHT_HITS:
+        prov["warning"] = (
+            f"only {plan.bright_hits:.3g} samples are expected in the brightest cells holding "
+            "half of the energy: the estimate and its standard error are unreliable; use "
+            "more samples or sampling='importance'")
+        warnings.warn(prov["warning"], MonteCarloWarning, stacklevel=2)
     if sampling == "importance":
         prov["importance"] = ("piecewise-constant over bilinear cells, mass ∝ (max corner "
                               f"luminance + {LUMINANCE_FLOOR} x mean) x solid angle")

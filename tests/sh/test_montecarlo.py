@@ -18,7 +18,13 @@ from shref.envmap.latlong import LatLongEnvMap
 from shref.errors import ShrefInputError
 from shref.sh import project
 from shref.sh.coefficients import load_coefficients
-from shref.sh.montecarlo import SAMPLINGS, build_plan, project_montecarlo, uniform_u32
+from shref.sh.montecarlo import (
+    SAMPLINGS,
+    MonteCarloWarning,
+    build_plan,
+    project_montecarlo,
+    uniform_u32,
+)
 
 #: A 90° rotation about +Y (proper) as the map's to_world, so the frame path is exercised.
 FRAME = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
@@ -67,7 +73,9 @@ def test_importance_sun_map_within_se_and_better_than_uniform():
     env = sun_map()
     exact = project(env, 2).coefficients
     imp = project_montecarlo(env, 2, samples=1 << 16, seed=5, sampling="importance")
-    uni = project_montecarlo(env, 2, samples=1 << 16, seed=5, sampling="uniform")
+    with pytest.warns(MonteCarloWarning, match="unreliable"):
+        uni = project_montecarlo(env, 2, samples=1 << 16, seed=5, sampling="uniform")
+    assert "warning" in uni.provenance and "warning" not in imp.provenance
     assert np.abs((imp.coefficients - exact) / imp.standard_error).max() < MAX_Z
     # The sun carries ~90 % of the energy in 0.03 % of the sphere: uniform sampling hits it
     # ~20 times in 2^16 samples, importance sampling spends ~80 % of its samples there.
@@ -96,6 +104,7 @@ def test_batches_do_not_change_the_estimate(smooth):
     np.testing.assert_allclose(a.coefficients, b.coefficients, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.filterwarnings("ignore::shref.sh.montecarlo.MonteCarloWarning")
 @pytest.mark.parametrize("sampling", SAMPLINGS)
 def test_numpy_reference_same_points_same_estimate(sampling):
     """The numpy reference draws the same points (counter-based RNG) and looks radiance up with
@@ -248,3 +257,20 @@ def test_cli_bad_sampling_exit_2(tmp_path, capsys, extra, message):
     assert main(argv + extra) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
+
+
+@pytest.mark.shared_data
+def test_real_sunny_map_importance_calibrated_uniform_warns(shared_data):
+    """rooitou_park_1k: the sun is 6e5x the median. Importance sampling's SE is calibrated
+    (mean z² over 20 seeds × 27 coefficients, ~χ²₂₀/20 counting only seeds as independent:
+    P(∉ [0.35, 2.1]) ≈ 2e-3); uniform sampling with 2^15 samples hardly ever sees the sun,
+    so its SE is meaningless, and shref says so."""
+    from shref import load_envmap
+
+    env = load_envmap(shared_data / "rooitou_park_1k.hdr")
+    exact = project(env, 2).coefficients
+    z2 = [((sh.coefficients - exact) / sh.standard_error) ** 2
+          for sh in (project_montecarlo(env, 2, samples=1 << 15, seed=s) for s in range(20))]
+    assert 0.35 < float(np.mean(z2)) < 2.1
+    with pytest.warns(MonteCarloWarning):
+        project_montecarlo(env, 2, samples=1 << 15, sampling="uniform")
