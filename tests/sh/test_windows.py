@@ -209,3 +209,19 @@ def test_minimum_of_a_known_function():
     # check against the basis directly
     np.testing.assert_allclose(np.diag(real_sh(m.direction[:2], 1) @ c[:, :2]), m.value[:2],
                                rtol=1e-15)
+
+
+@pytest.mark.shared_data
+def test_dering_real_sunny_map(shared_data):
+    """rooitou_park_1k at order 2: irradiance dips to −3.8 % of its mean (blue channel);
+    dering lifts it to >= 0 with the smallest strength."""
+    from shref import load_envmap
+
+    sh = project(load_envmap(shared_data / "rooitou_park_1k.hdr"), 2)
+    assert reconstruction_minimum(sh).negative
+    out = apply_window(sh, "dering")
+    assert np.all(reconstruction_minimum(out).value >= 0)
+    assert np.all(brute_min(out)[0] >= 0)
+    lam = out.provenance["window"]["strength"]
+    weaker = SHCoefficients(sh.coefficients * laplacian_factors(2, lam * 0.999)[band_of(2), None])
+    assert reconstruction_minimum(weaker).negative
