@@ -540,6 +540,9 @@ def project_montecarlo(envmap: EnvMap, order: int, *, samples: int | None = None
     progress
         tqdm bar on stderr: None = only on a terminal.
     """
+    from .project import check_order
+
+    order = check_order(order)
     if samples is None:
         samples = DEFAULT_SAMPLES
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) \
@@ -550,6 +553,9 @@ def project_montecarlo(envmap: EnvMap, order: int, *, samples: int | None = None
         raise ShrefInputError(f"seed must be an integer in [0, 2^32), got {seed!r}")
     if backend not in ("drjit", "numpy"):
         raise ShrefInputError(f"unknown backend {backend!r}; choose drjit or numpy")
+    if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) \
+            or batch_size < 1:
+        raise ShrefInputError(f"batch_size must be a positive integer, got {batch_size!r}")
     plan = build_plan(envmap, int(samples), sampling)
     bar = _progress_bar(plan.units, progress)
     try:
