@@ -97,6 +97,7 @@ __all__ = [
     "build_plan",
     "MonteCarloWarning",
     "MIN_BRIGHT_HITS",
+    "MAX_MONTECARLO_ORDER",
 ]
 
 #: Sample strategies, see the module docstring.
@@ -109,6 +110,9 @@ DEFAULT_SAMPLES = 1 << 20
 LUMINANCE_FLOOR = 0.1
 #: Width of the lat-long guide grid used for importance sampling maps that are not lat-long.
 GUIDE_WIDTH = 256
+#: Highest order: 9 (L+1)² float64 accumulators per kernel lane; order 16 compiles in
+#: ≈ 6 s on 2 cores, and diffuse lighting needs far less.
+MAX_MONTECARLO_ORDER = 16
 #: Largest sample count: sample indices are 32-bit counters.
 MAX_SAMPLES = 1 << 31
 #: Fewest expected samples in the brightest half of the energy before a warning: a Poisson
@@ -543,6 +547,11 @@ def project_montecarlo(envmap: EnvMap, order: int, *, samples: int | None = None
     from .project import check_order
 
     order = check_order(order)
+    if order > MAX_MONTECARLO_ORDER:
+        raise ShrefInputError(
+            f"Monte Carlo projection supports orders <= {MAX_MONTECARLO_ORDER} (each "
+            f"coefficient is a kernel accumulator), got {order}; use method='quadrature', "
+            "which is exact")
     if samples is None:
         samples = DEFAULT_SAMPLES
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) \

@@ -229,10 +229,16 @@ def test_project_api_and_method_names(smooth):
     ({"samples": 100, "seed": -1}, "seed"),
     ({"samples": 100, "seed": 1 << 32}, "seed"),
     ({"samples": 100, "sampling": "sobol"}, "importance, stratified, uniform"),
+    ({"samples": 100, "batch_size": 0}, "batch_size"),
 ])
 def test_bad_options(smooth, kwargs, message):
     with pytest.raises(ShrefInputError, match=message):
         project_montecarlo(smooth[0], 2, **kwargs)
+
+
+def test_order_limit(smooth):
+    with pytest.raises(ShrefInputError, match="quadrature"):
+        project_montecarlo(smooth[0], 17, samples=100)
 
 
 def test_cli_montecarlo(tmp_path, capsys):
