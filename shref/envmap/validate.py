@@ -57,3 +57,29 @@ def check_texels(pixels: np.ndarray, path, *, nonfinite: str = "error",
         px = np.maximum(px, 0.0).astype(np.float32)
         changed["negative_clamped"] = int(neg.sum())
     return px, changed
+
+
+def prepare_texels(pixels: np.ndarray, path, *, nonfinite: str = "error", negative: str = "error",
+                   colour_space: str | None = None, chromaticities=None) -> tuple[np.ndarray, dict]:
+    """Decoded pixels -> linear Rec.709 float32 RGB with the texel policies applied.
+
+    Non-finite texels are checked first (in the file's values), then the colour
+    conversion of :mod:`shref.envmap.colourspace` runs, then the ``negative`` policy
+    applies to the converted values (a conversion can push saturated colours out of the
+    Rec.709 gamut, i.e. negative). Returns the pixels and what was done, for provenance.
+    """
+    from .colourspace import to_working_space
+
+    px = np.asarray(pixels, dtype=np.float32)[..., :3]
+    px, changed = check_texels(px, path, nonfinite=nonfinite, negative="keep")
+    px, colour_info = to_working_space(px, colour_space=colour_space,
+                                       chromaticities=chromaticities, path=path)
+    converted = "conversion_matrix" in colour_info
+    try:
+        px, neg = check_texels(px, path, negative=negative)
+    except ShrefInputError as exc:
+        if not converted:
+            raise
+        raise ShrefInputError(f"after conversion from {colour_info['colour_space']} to linear "
+                              f"Rec.709, {exc.problem}", path) from None
+    return px, {**changed, **neg, **colour_info}

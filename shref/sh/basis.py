@@ -163,7 +163,7 @@ def real_sh_drjit(x, y, z, order: int) -> list:
             elif l == m + 1:
                 q = math.sqrt(2 * m + 3) * z * diag
             else:
-                q = a[l, m] * (z * q_prev - b[l, m] * q_prev2)
+                q = float(a[l, m]) * (z * q_prev - float(b[l, m]) * q_prev2)
             if l > m:
                 q_prev2, q_prev = q_prev, q
             if m == 0:
