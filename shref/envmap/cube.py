@@ -169,8 +169,8 @@ def project_cube_numpy(faces: np.ndarray, to_world: np.ndarray, order: int, *,
     for f in range(6):
         basis = np.zeros((n, n, coefficient_count(order)))
         wsum = np.zeros((n, n))
-        for ti, gi in zip(t, g):
-            for tj, gj in zip(t, g):
+        for ti, gi in zip(t, g, strict=True):
+            for tj, gj in zip(t, g, strict=True):
                 a = np.broadcast_to(a0 + ti * (a1 - a0), (n, n))
                 b = np.broadcast_to(b0 + tj * (b1 - b0), (n, n))
                 w = gi * gj * (a1 - a0) * (b1 - b0) / (1.0 + a * a + b * b) ** 1.5
@@ -239,7 +239,7 @@ def project_cube_drjit(faces: np.ndarray, to_world: np.ndarray, order: int, *,
         y = m[3] * lx + m[4] * ly + m[5] * lz
         z = m[6] * lx + m[7] * ly + m[8] * lz
         ys = real_sh_drjit(x, y, z, order)
-        return (s + 1, wsum + w, *[dr.fma(w, yk, ak) for yk, ak in zip(ys, acc)])
+        return (s + 1, wsum + w, *[dr.fma(w, yk, ak) for yk, ak in zip(ys, acc, strict=True)])
 
     state = dr.while_loop((ns.UInt32(0), f64(0.0), *[f64(0.0) for _ in range(k_count)]),
                           cond, body, label="shref_cube_texels")

@@ -1,40 +1,80 @@
-"""One entry point for environment maps: files of every layout and built-in maps."""
+"""One entry point for environment maps: files of every layout and built-in maps.
+
+Layouts (:data:`LAYOUTS`): ``latlong``, ``cube-faces``, ``cube-stacked``,
+``cross-horizontal``, ``cross-vertical``, ``probe``. ``layout="auto"`` decides, in order:
+
+1. a directory, or a path containing ``{face}``: ``cube-faces``;
+2. the OpenEXR ``envmap`` attribute (``LATLONG`` -> ``latlong`` with the OpenEXR column
+   convention, ``CUBE`` -> ``cube-stacked``);
+3. the aspect ratio W:H: 2:1 (also 2H-1 and 2(H-1) wide) ``latlong``, 1:6
+   ``cube-stacked``, 4:3 ``cross-horizontal``, 3:4 ``cross-vertical``, 1:1 ``probe``;
+
+anything else is a :class:`~shref.errors.ShrefInputError` listing the ``layout=`` choices.
+"""
 
 from __future__ import annotations
 
+from functools import partial
 from os import PathLike
 from pathlib import Path
 
 from ..errors import ShrefInputError
 from .base import EnvMap
 from .builtin import builtin_envmap
+from .frames import user_frame
 from .imageio import read_image
+from .probe import read_probe
+from .read_cube import read_cross, read_cube_faces, read_cube_stacked
 from .read_latlong import latlong_from_pixels
 
-__all__ = ["load_envmap", "LAYOUTS", "BUILTIN_PREFIX"]
+__all__ = ["load_envmap", "LAYOUTS", "LAYOUT_DEFAULT_FRAMES", "BUILTIN_PREFIX"]
 
 BUILTIN_PREFIX = "builtin:"
 
 
-def _latlong(path: Path, image=None, **options) -> EnvMap:
+def _latlong(path: Path, image=None, *, rows: str | None = None, **options) -> EnvMap:
     image = image or read_image(path)
-    return latlong_from_pixels(image.pixels, path=path, name=path.stem, **options)
+    if rows is None:
+        rows = "openexr" if image.envmap == "latlong" else "poles"
+    return latlong_from_pixels(image.pixels, path=path, name=path.stem, rows=rows,
+                               chromaticities=image.chromaticities, **options)
 
 
-#: layout name -> reader(path, image=None, **options) -> EnvMap
-LAYOUTS = {"latlong": _latlong}
+#: layout name -> reader(path, image=None, *, to_world, nonfinite, negative, colour_space,
+#: ...) -> EnvMap
+LAYOUTS = {
+    "latlong": _latlong,
+    "cube-faces": read_cube_faces,
+    "cube-stacked": read_cube_stacked,
+    "cross-horizontal": partial(read_cross, layout="cross-horizontal"),
+    "cross-vertical": partial(read_cross, layout="cross-vertical"),
+    "probe": read_probe,
+}
+#: layout -> frame used when ``frame=`` is not given (others: the identity)
+LAYOUT_DEFAULT_FRAMES = {"probe": "probe"}
+_COMMON_OPTIONS = {"nonfinite", "negative", "colour_space"}
+_LAYOUT_OPTIONS = {"latlong": {"rows"}}
 
 
 def _detect_layout(path: Path, image) -> str:
     if image.envmap == "latlong":
         return "latlong"
-    if image.envmap == "cube" and "cube-stacked" in LAYOUTS:
+    if image.envmap == "cube":
         return "cube-stacked"
     h, w = image.pixels.shape[:2]
     if w == 2 * h or w == 2 * h - 1 or w == 2 * (h - 1):
         return "latlong"
+    if h == 6 * w:
+        return "cube-stacked"
+    if 3 * w == 4 * h and w % 4 == 0:
+        return "cross-horizontal"
+    if 4 * w == 3 * h and w % 3 == 0:
+        return "cross-vertical"
+    if w == h:
+        return "probe"
     raise ShrefInputError(
-        f"cannot tell the layout of a {w}x{h} image; pass layout= one of {', '.join(LAYOUTS)}",
+        f"cannot tell the layout of a {w}x{h} image (not 2:1, 1:6, 4:3, 3:4 or 1:1, and no "
+        f"OpenEXR envmap attribute); pass layout= one of {', '.join(LAYOUTS)}",
         path,
     )
 
@@ -57,19 +97,29 @@ def _parse_builtin(spec: str) -> tuple[str, dict]:
     return name, params
 
 
-def load_envmap(path: str | PathLike, layout: str = "auto", **options) -> EnvMap:
+def load_envmap(path: str | PathLike, layout: str = "auto", *, frame=None,
+                rotate: float | None = None, to_world=None, **options) -> EnvMap:
     """Load an environment map as radiance over Mitsuba world directions.
 
     Parameters
     ----------
     path
-        An image file (EXR, Radiance .hdr, PFM), or ``"builtin:NAME[?k=v&...]"``
-        (see :data:`shref.envmap.builtin.BUILTIN_MAPS`).
+        An image file (EXR, Radiance .hdr, PFM), a directory or ``{face}`` pattern of six
+        cube faces, or ``"builtin:NAME[?k=v&...]"`` (see
+        :data:`shref.envmap.builtin.BUILTIN_MAPS`).
     layout
-        ``"auto"`` (OpenEXR ``envmap`` attribute, then the aspect ratio) or one of
-        :data:`LAYOUTS`.
+        ``"auto"`` (see the module docstring) or one of :data:`LAYOUTS`.
+    frame
+        The file's native frame -> Mitsuba world: a name of
+        :data:`shref.envmap.frames.FRAMES`, a 3x3 orthogonal matrix, or a signed axis
+        permutation such as ``"x,-z,y"``. Default: the identity (``"probe"`` for probes).
+    rotate
+        Degrees about world +Y, applied after ``frame``.
+    to_world
+        A 3x3 matrix, the same as ``frame=`` given as a matrix (do not pass both).
     **options
-        Passed to the layout's reader: ``rows``, ``to_world``, ``nonfinite``, ``negative``...
+        ``colour_space`` (see :mod:`shref.envmap.colourspace`), ``nonfinite``, ``negative``
+        (see :mod:`shref.envmap.validate`), and for lat-long files ``rows``.
 
     Raises
     ------
@@ -79,14 +129,31 @@ def load_envmap(path: str | PathLike, layout: str = "auto", **options) -> EnvMap
     spec = str(path)
     if spec.startswith(BUILTIN_PREFIX):
         name, params = _parse_builtin(spec)
+        if frame is not None or rotate or to_world is not None:
+            raise ShrefInputError("frame/rotate/to_world apply to files, not built-in maps", spec)
         return builtin_envmap(name, **params, **options)
     if layout != "auto" and layout not in LAYOUTS:
         raise ShrefInputError(
             f"unknown layout {layout!r}; choose 'auto' or one of {', '.join(LAYOUTS)}", spec
         )
+    if to_world is not None:
+        if frame is not None:
+            raise ShrefInputError("give frame= or to_world=, not both", spec)
+        frame = to_world
     p = Path(spec)
+    image = None
     if layout == "auto":
-        image = read_image(p)
-        layout = _detect_layout(p, image)
-        return LAYOUTS[layout](p, image=image, **options)
-    return LAYOUTS[layout](p, **options)
+        if "{face}" in spec or p.is_dir():
+            layout = "cube-faces"
+        else:
+            image = read_image(p)
+            layout = _detect_layout(p, image)
+    if frame is None:
+        frame = LAYOUT_DEFAULT_FRAMES.get(layout)
+    matrix = user_frame(frame, rotate)
+    allowed = _COMMON_OPTIONS | _LAYOUT_OPTIONS.get(layout, set())
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise ShrefInputError(f"option(s) {', '.join(unknown)} do not apply to layout "
+                              f"{layout!r} (it takes {', '.join(sorted(allowed))})", spec)
+    return LAYOUTS[layout](p, image=image, to_world=matrix, **options)

@@ -51,7 +51,8 @@ def check_texels(pixels: np.ndarray, path, *, nonfinite: str = "error",
         if negative == "error":
             raise ShrefInputError(
                 f"{int(neg.sum())} texels have negative radiance (min {float(px.min()):.4g}), "
-                f"at {_where(neg)}; pass negative='clamp' (CLI: --negative clamp) to clamp them to 0",
+                f"at {_where(neg)}; pass negative='clamp' (CLI: --negative clamp) to clamp "
+                "them to 0",
                 path,
             )
         px = np.maximum(px, 0.0).astype(np.float32)
