@@ -10,9 +10,23 @@ __all__ = ["add_envmap_options", "envmap_from_args", "parse_orders"]
 
 
 def add_envmap_options(parser: argparse.ArgumentParser) -> None:
-    """--layout, --rows, --nonfinite, --negative for commands that read a map."""
+    """--layout, --rows, --frame, --rotate, --colour-space, --nonfinite, --negative."""
+    from ..envmap.frames import FRAMES
+    from ..envmap.load import LAYOUTS
+
     g = parser.add_argument_group("environment map")
-    g.add_argument("--layout", default="auto", help="map layout (default: auto-detect)")
+    g.add_argument("--layout", default="auto",
+                   help=f"map layout: auto (default) or one of {', '.join(LAYOUTS)}")
+    g.add_argument("--frame", default=None,
+                   help=f"the map's native frame -> Mitsuba world: one of "
+                        f"{', '.join(sorted(FRAMES))}, or a signed axis permutation such as "
+                        "'x,-z,y' (default: identity; 'probe' for probes)")
+    g.add_argument("--rotate", type=float, default=None, metavar="DEGREES",
+                   help="rotate the map about world +Y by this many degrees (after --frame)")
+    g.add_argument("--colour-space", dest="colour_space", default=None,
+                   help="linear RGB space of the file: linear-rec709 (default unless an "
+                        "OpenEXR chromaticities attribute says otherwise), acescg, "
+                        "aces2065-1, rec2020, display-p3-linear, ...")
     g.add_argument("--rows", choices=("poles", "centres"), default=None,
                    help="lat-long row placement: poles (Mitsuba, default) or pixel centres")
     g.add_argument("--nonfinite", choices=("error", "zero"), default=None,
@@ -25,7 +39,8 @@ def envmap_from_args(spec: str, args: argparse.Namespace):
     """Load ``spec`` with the options given on the command line."""
     from ..envmap import load_envmap
 
-    options = {k: getattr(args, k) for k in ("rows", "nonfinite", "negative")
+    options = {k: getattr(args, k)
+               for k in ("rows", "nonfinite", "negative", "frame", "rotate", "colour_space")
                if getattr(args, k, None) is not None}
     return load_envmap(spec, layout=getattr(args, "layout", "auto"), **options)
 
