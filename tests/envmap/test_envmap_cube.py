@@ -23,13 +23,14 @@ from shref.envmap.read_cube import CROSS_LAYOUTS, cross_from_faces
 from shref.sh.basis import real_sh
 from shref.sh.rotation import sphere_quadrature
 
-from ._helpers import random_directions, write_openexr
+from ._helpers import write_openexr
 
 IMPROPER = rotation_about_up(25.0) @ np.diag([1.0, 1.0, -1.0])
 
 
-def _faces_of(function, n, to_world=np.eye(3), grid="centres"):
+def _faces_of(function, n, to_world=None, grid="centres"):
     """Faces holding function(world direction) at each texel's sample point."""
+    to_world = np.eye(3) if to_world is None else to_world
     a = texel_nodes(n, grid)
     aa, bb = np.meshgrid(a, a)  # aa: column coordinate, bb: row coordinate
     return np.stack([function(face_directions(f, aa, bb).reshape(-1, 3) @ to_world.T)
@@ -236,7 +237,8 @@ def test_footprint_court_directory_and_glTF_names(shared_data, tmp_path):
     gltf = {"px": "right", "nx": "left", "py": "top", "ny": "bottom", "pz": "front",
             "nz": "back"}
     for face, word in gltf.items():
-        (tmp_path / f"specular_{word}_0.hdr").symlink_to(shared_data / f"footprint_court_{face}.hdr")
+        target = shared_data / f"footprint_court_{face}.hdr"
+        (tmp_path / f"specular_{word}_0.hdr").symlink_to(target)
     np.testing.assert_array_equal(load_envmap(tmp_path).faces, by_pattern.faces)
     # solid-angle mean over all six faces, MANIFEST table: 0.2702, 0.2409, 0.3125
     mean = by_pattern.project_quadrature(0).coefficients[0] / np.sqrt(4 * np.pi)
