@@ -182,16 +182,23 @@ def project_cube_numpy(faces: np.ndarray, to_world: np.ndarray, order: int, *,
     return out
 
 
+#: Upper bound on the per-lane partial sums kept by the kernel (float64 values): lanes x
+#: 3(L+1)² <= this, i.e. <= 64 MB, whatever the face size and order.
+_MAX_PARTIAL_SUMS = 8 * 1024 * 1024
+
+
 def project_cube_drjit(faces: np.ndarray, to_world: np.ndarray, order: int, *,
                        grid: str = "centres", points: int | None = None) -> np.ndarray:
     """The quadrature of :func:`project_cube_numpy` as one Dr.Jit kernel (float64 sums).
 
-    One lane per texel loops over its n×n sub-points (a Dr.Jit loop, so the kernel does
-    not grow with n), evaluates the basis there in world directions,
-    rescales to the exact texel solid angle and multiplies by the texel's RGB; the
-    products are summed per face row with ``dr.block_sum`` (deterministic) and the 6N
-    row sums are added in numpy. Texels, edges, solid angles and the frame are arrays,
-    so new pixel values or frames reuse the compiled kernel.
+    Each lane walks a run of consecutive texels (outer Dr.Jit loop); per texel an inner
+    loop over the n×n sub-points evaluates the basis in world directions, the weights
+    are rescaled to the exact texel solid angle, and texel RGB × basis integral is added
+    to the lane's 3(L+1)² float64 sums. The run length keeps lanes × 3(L+1)² below
+    :data:`_MAX_PARTIAL_SUMS`; the lanes' sums are added in numpy in a fixed order, so the
+    result is deterministic. Texels, edges, solid angles, the rule and the frame are
+    arrays or opaque, so new pixels, frames or sizes reuse the compiled kernel (one per
+    order).
     """
     import drjit as dr
 
@@ -201,57 +208,70 @@ def project_cube_drjit(faces: np.ndarray, to_world: np.ndarray, order: int, *,
     n = faces.shape[1]
     points = points or gauss_points(n, order, grid)
     t, g = _sub_rule(points)
-    f64 = ns.Float64
+    f64, u32 = ns.Float64, ns.UInt32
+    k_count = coefficient_count(order)
+    total = 6 * n * n
+    run = max(1, -(-total * 3 * k_count // _MAX_PARTIAL_SUMS))
+    lanes = -(-total // run)
     texels = ns.Float32(np.ascontiguousarray(faces[..., :3], dtype=np.float32).ravel())
     edges = f64(texel_edges(n, grid))
     omega = f64(texel_solid_angles(n, grid).ravel())
     axes = f64(FACE_AXES.ravel())
     frame = f64(np.asarray(to_world, dtype=np.float64).ravel())
-    idx = dr.arange(ns.UInt32, 6 * n * n)
-    nn = dr.opaque(ns.UInt32, n)
-    col = idx % nn
-    row = (idx // nn) % nn
-    face = idx // (nn * nn)
-    a0, a1 = dr.gather(f64, edges, col), dr.gather(f64, edges, col + 1)
-    b0, b1 = dr.gather(f64, edges, row), dr.gather(f64, edges, row + 1)
-    ax = [dr.gather(f64, axes, face * 9 + k) for k in range(9)]
-    m = [dr.gather(f64, frame, ns.UInt32(k)) for k in range(9)]
-    k_count = coefficient_count(order)
+    m = [dr.gather(f64, frame, u32(k)) for k in range(9)]
     sub_t = f64(np.repeat(t, points))  # sub-point s = (i, j): a at t_i, b at t_j
     sub_u = f64(np.tile(t, points))
     sub_w = f64(np.outer(g, g).ravel())
-    count = dr.opaque(ns.UInt32, points * points)
+    count = dr.opaque(u32, points * points)
+    nn = dr.opaque(u32, n)
+    end_all = dr.opaque(u32, total)
+    first = dr.arange(u32, lanes) * dr.opaque(u32, run)
+    last = dr.minimum(first + dr.opaque(u32, run), end_all)
 
-    def cond(s, *_):
-        return s < count
+    def texel_cond(i, *_):
+        return i < last
 
-    def body(s, wsum, *acc):
-        ti, tj, gw = dr.gather(f64, sub_t, s), dr.gather(f64, sub_u, s), dr.gather(f64, sub_w, s)
-        a = a0 + ti * (a1 - a0)
-        b = b0 + tj * (b1 - b0)
-        r2 = 1.0 + a * a + b * b
-        inv = dr.rsqrt(r2)
-        w = gw * (a1 - a0) * (b1 - b0) * inv * inv * inv
-        lx = (ax[0] + a * ax[3] + b * ax[6]) * inv
-        ly = (ax[1] + a * ax[4] + b * ax[7]) * inv
-        lz = (ax[2] + a * ax[5] + b * ax[8]) * inv
-        x = m[0] * lx + m[1] * ly + m[2] * lz
-        y = m[3] * lx + m[4] * ly + m[5] * lz
-        z = m[6] * lx + m[7] * ly + m[8] * lz
-        ys = real_sh_drjit(x, y, z, order)
-        return (s + 1, wsum + w, *[dr.fma(w, yk, ak) for yk, ak in zip(ys, acc, strict=True)])
+    def texel_body(i, *sums):
+        col = i % nn
+        row = (i // nn) % nn
+        face = i // (nn * nn)
+        a0, a1 = dr.gather(f64, edges, col), dr.gather(f64, edges, col + 1)
+        b0, b1 = dr.gather(f64, edges, row), dr.gather(f64, edges, row + 1)
+        ax = [dr.gather(f64, axes, face * 9 + k) for k in range(9)]
 
-    state = dr.while_loop((ns.UInt32(0), f64(0.0), *[f64(0.0) for _ in range(k_count)]),
-                          cond, body, label="shref_cube_texels")
-    wsum, acc = state[1], state[2:]
-    scale = dr.gather(f64, omega, row * nn + col) / wsum
-    outputs = []
-    for c in range(3):
-        value = f64(dr.gather(ns.Float32, texels, idx * 3 + c)) * scale
-        outputs += [dr.block_sum(value * ak, n) for ak in acc]
-    dr.eval(*outputs)
-    sums = np.stack([np.asarray(o, dtype=np.float64).sum() for o in outputs])
-    return sums.reshape(3, k_count).T
+        def sub_cond(s, *_):
+            return s < count
+
+        def sub_body(s, wsum, *acc):
+            ti, tj = dr.gather(f64, sub_t, s), dr.gather(f64, sub_u, s)
+            a = a0 + ti * (a1 - a0)
+            b = b0 + tj * (b1 - b0)
+            inv = dr.rsqrt(1.0 + a * a + b * b)
+            w = dr.gather(f64, sub_w, s) * (a1 - a0) * (b1 - b0) * inv * inv * inv
+            lx = (ax[0] + a * ax[3] + b * ax[6]) * inv
+            ly = (ax[1] + a * ax[4] + b * ax[7]) * inv
+            lz = (ax[2] + a * ax[5] + b * ax[8]) * inv
+            ys = real_sh_drjit(m[0] * lx + m[1] * ly + m[2] * lz,
+                               m[3] * lx + m[4] * ly + m[5] * lz,
+                               m[6] * lx + m[7] * ly + m[8] * lz, order)
+            return (s + 1, wsum + w, *[dr.fma(w, yk, ak) for yk, ak in zip(ys, acc, strict=True)])
+
+        state = dr.while_loop((u32(0), f64(0.0), *[f64(0.0) for _ in range(k_count)]),
+                              sub_cond, sub_body, label="shref_cube_subpoints")
+        scale = dr.gather(f64, omega, row * nn + col) / state[1]
+        out = list(sums)
+        for c in range(3):
+            value = f64(dr.gather(ns.Float32, texels, i * 3 + c)) * scale
+            for k, ak in enumerate(state[2:]):
+                out[c * k_count + k] = dr.fma(value, ak, out[c * k_count + k])
+        return (i + 1, *out)
+
+    state = dr.while_loop((u32(first), *[f64(0.0) for _ in range(3 * k_count)]),
+                          texel_cond, texel_body, label="shref_cube_texels")
+    sums = state[1:]
+    dr.eval(*sums)
+    totals = np.stack([np.asarray(v, dtype=np.float64).sum() for v in sums])
+    return totals.reshape(3, k_count).T
 
 
 @dataclasses.dataclass(eq=False)
