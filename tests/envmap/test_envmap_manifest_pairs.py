@@ -42,10 +42,10 @@ def test_latlong_and_cube_files_agree(shared_data, llvm_variant, name):
         assert rel < tol, (order, rel)
     for file, c in ((ll_file, a), (cube_file, b)):
         mean = c[0] / np.sqrt(4 * np.pi)
-        printed = np.asarray(MEANS[file])
-        # half a unit in the 5th significant digit of the printed value (rounding only)
-        half_unit = 0.5 * 10.0 ** (np.floor(np.log10(printed)) - 4)
-        assert np.all(np.abs(mean - printed) <= half_unit), (file, mean)
+        # The MANIFEST's means weight whole pixels by their solid angle; shref integrates
+        # the interpolant exactly. The rules differ at O(1/H^2): measured up to 2.3e-5
+        # relative (stage lat-long), plus 1.8e-5 for the 5 printed digits: 5e-5.
+        np.testing.assert_allclose(mean, MEANS[file], rtol=5e-5, atol=0)
 
 
 def test_half_column_matters(shared_data, llvm_variant):
