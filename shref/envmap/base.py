@@ -63,5 +63,9 @@ class EnvMap(abc.ABC):
         return self.to_latlong().to_mitsuba()
 
     def describe(self) -> dict:
-        """JSON-ready facts about the map for reports."""
-        return {"name": self.name, "source": self.source, "type": type(self).__name__}
+        """JSON-ready facts about the map for reports (with the reader's ``options``)."""
+        out = {"name": self.name, "source": self.source, "type": type(self).__name__}
+        options = getattr(self, "options", None)
+        if options:
+            out["options"] = options
+        return out

@@ -132,7 +132,9 @@ def read_cube_faces(path, image=None, *, to_world=None, nonfinite="error", negat
                                   f"{size[0]}x{size[0]}; all six faces must have one size", p)
         px, face_info = _prepare(img, options)
         faces.append(px)
-        info = {**info, **face_info}
+        for key, value in face_info.items():  # counts add up over the faces
+            info[key] = info.get(key, 0) + value if key.endswith(("_replaced", "_clamped")) \
+                else value
     info["faces"] = {n: str(p) for n, p in zip(FACE_NAMES, paths, strict=True)}
     stem = Path(str(path).replace("{face}", "")).stem.strip("_-.") or "cube"
     return _cube(faces, path=path, to_world=to_world, grid="centres", name=stem, info=info)

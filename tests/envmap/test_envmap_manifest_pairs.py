@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -36,6 +38,7 @@ def test_latlong_and_cube_files_agree(shared_data, llvm_variant, name):
     assert isinstance(cube, CubeEnvMap) and cube.grid == "corners"
     a = project(ll, 4).coefficients
     b = project(cube, 4).coefficients
+    json.dumps([ll.describe(), cube.describe()])  # provenance is JSON-ready
     for order in (2, 3, 4):
         k = (order + 1) ** 2
         rel = np.abs(a[:k] - b[:k]).max() / np.abs(a[:k]).max()
