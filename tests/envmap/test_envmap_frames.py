@@ -74,3 +74,35 @@ def test_load_envmap_composes_frame_rotate_and_native(tmp_path):
     np.testing.assert_allclose(env.to_world, expect, atol=1e-12)
     with pytest.raises(ShrefInputError, match="not both"):
         load_envmap(path, frame="z-up", to_world=np.eye(3))
+
+
+#: Ramamoorthi & Hanrahan 2001, Fig. 2 (Grace Cathedral) and Rost 2006 §12.3 (Uffizi), in
+#: their basis (no Condon-Shortley phase), order L00, L1-1, L10, L11, L2-2, L2-1, L20, L21, L22.
+PUBLISHED = {
+    "grace": [[.79, .44, .54], [.39, .35, .60], [-.34, -.18, -.27], [-.29, -.06, .01],
+              [-.11, -.05, -.12], [-.26, -.22, -.47], [-.16, -.09, -.15], [.56, .21, .14],
+              [.21, -.05, -.30]],
+    "uffizi": [[.32, .31, .35], [.37, .37, .43], [0, 0, 0], [-.01, -.01, -.01],
+               [-.02, -.02, -.03], [-.01, -.01, -.01], [-.28, -.28, -.32], [0, 0, 0],
+               [-.24, -.24, -.28]],
+}
+
+
+@pytest.mark.parametrize("name, file, frame, scale", [
+    ("grace", "grace_latlong_pbrt.exr", "grace-pbrt", 10.0),  # file is 1/10 of R&H's scale
+    ("uffizi", "uffizi_ict_256x128.hdr", "ict-latlong", 0.1),  # Rost's table is 1/10 (MANIFEST)
+])
+def test_named_frames_reproduce_published_coefficients(shared_data, llvm_variant, name, file,
+                                                       frame, scale):
+    # World coefficients -> R&H probe frame (the 'probe' frame maps it to world) -> R&H's
+    # basis, which lacks the Condon-Shortley phase (sign flip for m = ±1).
+    from shref.sh import project
+    from shref.sh.rotation import change_frame
+
+    env = load_envmap(shared_data / file, rows="centres", frame=frame)
+    c = change_frame(project(env, 2).coefficients, FRAMES["probe"].matrix) * scale
+    c[[1, 3, 5, 7]] *= -1
+    published = np.asarray(PUBLISHED[name])
+    # MANIFEST: better than 1% of the largest coefficient; the tables print 2 decimals
+    # (±0.005), so 1% of the largest plus that rounding.
+    assert np.abs(c - published).max() <= 0.01 * np.abs(published).max() + 0.005
