@@ -54,7 +54,7 @@ def _quadrature(envmap: EnvMap, order: int, *, backend: str = "drjit", **_) -> S
             "rule": "exact integral of Mitsuba's bilinear lat-long interpolant",
             "backend": backend})
     if hasattr(envmap, "project_quadrature"):
-        return envmap.project_quadrature(order)
+        return envmap.project_quadrature(order, backend=backend)
     raise ShrefInputError(f"no quadrature for maps of type {type(envmap).__name__}")
 
 
