@@ -1,0 +1,55 @@
+"""A synthetic stand-in for ``shref.reference.render.ReferenceRender``.
+
+An orthographic view of the unit sphere: covered pixels get the analytic normal, the
+"true" image is the SH irradiance E/π of a map at its highest order (exact for a map of
+that band limit), and the two reference seeds add independent Gaussian noise of relative
+standard deviation ``sigma``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class SyntheticRender:
+    shadowed: np.ndarray
+    unshadowed: np.ndarray
+    normal: np.ndarray
+    mask: np.ndarray
+    sh: dict
+    metadata: dict
+
+
+def sphere_normals(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(n, n, 3) normals of an orthographic unit sphere seen along -Z, and the coverage."""
+    c = (np.arange(n) + 0.5) / n * 2.0 - 1.0
+    x, y = np.meshgrid(c, -c)
+    r2 = x**2 + y**2
+    mask = (r2 < 1.0).astype(np.float32)
+    z = np.sqrt(np.clip(1.0 - r2, 0.0, None))
+    normal = np.stack([x, y, z], axis=-1) * mask[..., None]
+    return normal, mask
+
+
+def synthetic_render(sh, *, orders, truth=None, n=64, sigma=0.02, seed=0) -> SyntheticRender:
+    """Render ``sh`` (radiance coefficients) per order; ``truth(normals) -> E/π`` optional."""
+    normal, mask = sphere_normals(n)
+    flat = normal.reshape(-1, 3)
+    ok = mask.reshape(-1) > 0
+    def image(fn):
+        out = np.zeros((n * n, 3))
+        out[ok] = fn(flat[ok])
+        return out.reshape(n, n, 3)
+    true = image(truth or (lambda d: sh.irradiance(d, divide_by_pi=True)))
+    rng = np.random.default_rng(seed)
+    refs = true[None] * (1.0 + sigma * rng.standard_normal((2, n, n, 1)))  # grey noise
+    refs *= mask[None, ..., None]
+    per_order = {L: image(lambda d, L=L: sh.truncated(L).irradiance(d, divide_by_pi=True))
+                 for L in orders}
+    f32 = np.float32
+    return SyntheticRender(refs.astype(f32), refs.astype(f32), normal.astype(f32), mask,
+                           {L: v.astype(f32) for L, v in per_order.items()},
+                           {"synthetic": True, "sigma": sigma, "true": true})
