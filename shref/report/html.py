@@ -1,0 +1,93 @@
+"""``index.html``: a self-contained report (inline CSS, images as base64 PNG, no scripts)."""
+
+from __future__ import annotations
+
+import base64
+import html
+
+from .markdown import METRIC_COLUMNS, metrics_rows, summarise
+
+__all__ = ["render_html"]
+
+_CSS = """
+body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1300px;color:#222}
+h1{font-size:1.4em}h2{font-size:1.15em;margin-top:1.6em}
+table{border-collapse:collapse;font-size:.85em}td,th{border:1px solid #bbb;padding:3px 7px}
+th{background:#eee}td{text-align:right}tr.rec td{background:#e3f4e3;font-weight:600}
+.row{display:flex;flex-wrap:wrap;gap:10px;align-items:flex-start}
+figure{margin:0}figcaption{font-size:.8em;color:#555;max-width:300px}img{max-width:100%}
+img.px{width:256px;image-rendering:pixelated}
+.rec-box{padding:.6em 1em;background:#eef6ee;border-left:4px solid #3a3;margin:1em 0}
+code{background:#f3f3f3;padding:0 3px}
+"""
+
+
+def _img(png: bytes, alt: str, caption: str | None = None, *, pixels: bool = False) -> str:
+    data = base64.b64encode(png).decode("ascii")
+    cls = ' class="px"' if pixels else ""
+    tag = f'<img{cls} src="data:image/png;base64,{data}" alt="{html.escape(alt)}">'
+    if caption is None:
+        return f"<figure>{tag}</figure>"
+    return f"<figure>{tag}<figcaption>{html.escape(caption)}</figcaption></figure>"
+
+
+def render_html(doc: dict, images: dict) -> str:
+    """The text of ``index.html``.
+
+    Parameters
+    ----------
+    doc
+        The ``metrics.json`` document.
+    images
+        PNG bytes by role: ``envmap``, ``reference_shadowed``, ``reference_unshadowed``,
+        ``plot``, and per order L ``sh/L``, ``signed/unshadowed/L``,
+        ``relative/unshadowed/L`` (and ``…/shadowed/L`` when the scene shadows itself).
+    """
+    e = html.escape
+    rec = doc["recommendation"]
+    title = f"shref accuracy report: {doc['envmap']['name']} on {doc['scene']['name']}"
+    head = "".join(f"<th>{e(t)}</th>" for t in ["order"] + [t for t, _ in METRIC_COLUMNS])
+    body_rows = []
+    for row in metrics_rows(doc):
+        cls = ' class="rec"' if rec["order"] is not None and row[0] == str(rec["order"]) else ""
+        body_rows.append(f"<tr{cls}>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
+    rec_text = ("none within tolerance (render with more spp or accept a larger tolerance)"
+                if rec["order"] is None else f"order {rec['order']}")
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{e(title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{e(title)}</h1>",
+        f"<p>{e(summarise(doc))}</p>",
+        f'<div class="rec-box">Recommended order: <b>{e(rec_text)}</b> — metric '
+        f"<code>{e(rec['metric'])}</code> against the {e(rec['reference'])} reference, "
+        f"tolerance {rec['tolerance']:g}.</div>",
+        "<h2>Environment map and reference</h2><div class=\"row\">",
+        _img(images["envmap"], "environment map", f"environment map ({doc['envmap']['source']})"),
+        _img(images["reference_unshadowed"], "reference, unshadowed",
+             "reference, unshadowed (average of two seeds)", pixels=True),
+        _img(images["reference_shadowed"], "reference, shadowed",
+             "reference, shadowed (what users see)", pixels=True),
+        "</div>",
+        "<h2>Error versus order</h2>",
+        _img(images["plot"], "error versus order"),
+        "<h2>Metrics</h2>",
+        f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body_rows)}</tbody></table>",
+        "<p>Plain metrics compare with the average of the two reference seeds and include its "
+        "noise; noise-corrected metrics remove it (see docs/report.md for every definition). "
+        "Quantity E/π, Mitsuba world frame, linear Rec.709.</p>",
+        "<h2>SH reconstructions and error maps</h2>",
+    ]
+    for L in doc["orders"]:
+        parts.append(f"<h3>Order {L}</h3><div class=\"row\">")
+        parts.append(_img(images[f"sh/{L}"], f"SH order {L}", f"SH reconstruction, order {L}",
+                          pixels=True))
+        for ref in ("unshadowed", "shadowed"):
+            for kind in ("signed", "relative"):
+                key = f"{kind}/{ref}/{L}"
+                if key in images:
+                    parts.append(_img(images[key], f"{kind} error vs {ref}, order {L}"))
+        parts.append("</div>")
+    parts.append("</body></html>\n")
+    return "\n".join(parts)

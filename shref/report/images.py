@@ -1,0 +1,131 @@
+"""Report images: tone-mapped previews and false-colour error heatmaps with colour bars.
+
+Tone mapping (previews only, never metrics): linear Rec.709 is multiplied by an exposure
+``k`` (by default the one of :func:`shref.report.metrics.delta_e_2000`: the reference's
+99th-percentile luminance becomes 1, shared by every image of a report so they compare
+directly), clipped to [0, 1] and encoded with the sRGB transfer function (IEC 61966-2-1).
+
+Heatmaps are drawn with matplotlib's object API (no pyplot state), uncovered pixels grey:
+
+* signed error ``s - r`` in units of the reference peak, diverging colour map, symmetric
+  limits;
+* relative error ``|s - r| / max(|r|, RELATIVE_FLOOR · peak)`` (largest channel), the
+  per-pixel quantity of the metrics, sequential colour map from 0.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from .metrics import EXPOSURE_PERCENTILE, RELATIVE_FLOOR, covered, luminance
+
+__all__ = [
+    "exposure_for",
+    "srgb_encode",
+    "tone_map",
+    "png_bytes",
+    "signed_error",
+    "relative_error",
+    "heatmap_png",
+    "envmap_preview",
+]
+
+#: Background of uncovered pixels in heatmaps (RGBA).
+_BACKGROUND = (0.55, 0.55, 0.55, 1.0)
+
+
+def exposure_for(reference: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Exposure k mapping the reference's 99th-percentile luminance to 1 (covered pixels)."""
+    ref = np.asarray(reference, dtype=np.float64)
+    y = luminance(ref[covered(mask)] if mask is not None else ref.reshape(-1, 3))
+    y_p = float(np.percentile(y, EXPOSURE_PERCENTILE)) if y.size else 0.0
+    return 1.0 / y_p if y_p > 0 else 1.0
+
+
+def srgb_encode(linear: np.ndarray) -> np.ndarray:
+    """The sRGB transfer function (IEC 61966-2-1) of values in [0, 1]."""
+    x = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+
+
+def tone_map(rgb: np.ndarray, exposure: float) -> np.ndarray:
+    """Linear Rec.709 (H, W, 3) -> 8-bit sRGB (H, W, 3) uint8 at ``exposure``."""
+    return np.round(srgb_encode(np.asarray(rgb) * exposure) * 255.0).astype(np.uint8)
+
+
+def png_bytes(image: np.ndarray) -> bytes:
+    """Encode an (H, W, 3|4) uint8 image as PNG."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(image)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def signed_error(estimate: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """(s - r) / peak per pixel and channel, NaN outside covered pixels."""
+    sel = covered(mask)
+    peak = float(np.asarray(reference)[sel].max()) if sel.any() else 1.0
+    out = (np.asarray(estimate, np.float64) - reference) / (peak if peak > 0 else 1.0)
+    out[~sel] = np.nan
+    return out
+
+
+def relative_error(estimate: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Largest-channel relative error per pixel (as in the metrics), NaN outside coverage."""
+    sel = covered(mask)
+    ref = np.asarray(reference, np.float64)
+    peak = float(ref[sel].max()) if sel.any() else 1.0
+    rel = (np.abs(np.asarray(estimate, np.float64) - ref)
+           / np.maximum(np.abs(ref), RELATIVE_FLOOR * peak)).max(axis=-1)
+    rel[~sel] = np.nan
+    return rel
+
+
+def heatmap_png(values: np.ndarray, *, kind: str, limit: float, title: str,
+                label: str) -> bytes:
+    """A false-colour (H, W) map with a colour bar, as PNG bytes.
+
+    ``kind`` is ``"signed"`` (diverging, [-limit, limit]) or ``"relative"`` (sequential,
+    [0, limit]); NaN pixels are drawn grey.
+    """
+    from matplotlib import colormaps
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if kind == "signed":
+        cmap, vmin, vmax = colormaps["RdBu_r"].copy(), -limit, limit
+    elif kind == "relative":
+        cmap, vmin, vmax = colormaps["magma"].copy(), 0.0, limit
+    else:
+        raise ValueError(f"kind must be 'signed' or 'relative', got {kind!r}")
+    cmap.set_bad(_BACKGROUND)
+    h, w = values.shape
+    fig = Figure(figsize=(4.2, 3.6 * h / w + 0.4), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    im = ax.imshow(np.ma.masked_invalid(values), cmap=cmap, vmin=vmin, vmax=vmax,
+                   interpolation="nearest")
+    ax.set_title(title, fontsize=9)
+    ax.set_axis_off()
+    bar = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
+    bar.set_label(label, fontsize=8)
+    bar.ax.tick_params(labelsize=7)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    return buf.getvalue()
+
+
+def envmap_preview(envmap, *, width: int = 512) -> np.ndarray:
+    """8-bit preview of the lat-long map Mitsuba renders, box-downsampled to ``width``.
+
+    Exposure: its 99th-percentile luminance maps to 1 (a sun saturates, the sky shows).
+    """
+    data = np.asarray(envmap.to_latlong().data, dtype=np.float64)
+    h, w = data.shape[:2]
+    f = max(1, w // width)
+    hh, ww = (h // f) * f, (w // f) * f
+    small = data[:hh, :ww].reshape(hh // f, f, ww // f, f, 3).mean(axis=(1, 3))
+    return tone_map(small, exposure_for(small))

@@ -1,0 +1,101 @@
+"""``report.md``: the report for terminals and pull-request comments, and its summary."""
+
+from __future__ import annotations
+
+__all__ = ["format_corrected", "summarise", "metrics_rows", "METRIC_COLUMNS", "render_markdown"]
+
+#: (column title, function of one order's entry) for the metrics table of both formats.
+METRIC_COLUMNS = (
+    ("rel. RMSE (noise-corrected, unshadowed)",
+     lambda e: format_corrected(e["unshadowed"]["noise_corrected"])),
+    ("rel. RMSE (noise-corrected, shadowed)",
+     lambda e: format_corrected(e["shadowed"]["noise_corrected"])),
+    ("rel. RMSE (plain)", lambda e: _pct(e["unshadowed"]["plain"]["relative_rmse"])),
+    ("p99 rel. err.", lambda e: _pct(e["unshadowed"]["plain"]["p99_relative_error"])),
+    ("max |err| / peak", lambda e: _pct(e["unshadowed"]["plain"]["max_abs_error_over_peak"])),
+    ("ΔE2000 mean / max", lambda e: "{:.2f} / {:.2f}".format(
+        e["unshadowed"]["plain"]["delta_e_mean"], e["unshadowed"]["plain"]["delta_e_max"])),
+    ("min / peak", lambda e: _pct(e["unshadowed"]["plain"]["min_value_over_peak"])),
+)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.3g} %"
+
+
+def format_corrected(nc: dict) -> str:
+    """'1.23 % [1.1, 1.3]' or '< 0.05 % (below noise)' for a noise-corrected entry."""
+    if nc["below_noise_floor"]:
+        return f"< {_pct(nc['relative_rmse_upper_bound'])} (below noise)"
+    lo, hi = 100 * nc["relative_rmse_lower_bound"], 100 * nc["relative_rmse_upper_bound"]
+    return f"{_pct(nc['relative_rmse'])} [{lo:.3g}, {hi:.3g}]"
+
+
+def metrics_rows(doc: dict) -> list[list[str]]:
+    """Rows (order first) of the metrics table."""
+    return [[str(L)] + [fn(doc["per_order"][str(L)]) for _, fn in METRIC_COLUMNS]
+            for L in doc["orders"]]
+
+
+def summarise(doc: dict) -> str:
+    """One paragraph: what was compared, the recommendation, the noise floor, the cost."""
+    rec = doc["recommendation"]
+    top = doc["orders"][-1]
+    top_nc = doc["per_order"][str(top)]["unshadowed"]["noise_corrected"]
+    floor = doc["noise_floor"]["unshadowed"]
+    if rec["order"] is None:
+        verdict = (f"no order in {doc['orders'][0]}-{top} reaches the tolerance "
+                   f"(relative RMSE <= {_pct(rec['tolerance'])}, upper confidence bound); "
+                   f"order {top} gives {format_corrected(top_nc)}")
+    else:
+        nc = doc["per_order"][str(rec["order"])]["unshadowed"]["noise_corrected"]
+        verdict = (f"order {rec['order']} is the smallest within the tolerance "
+                   f"(noise-corrected relative RMSE {format_corrected(nc)} <= "
+                   f"{_pct(rec['tolerance'])})")
+    w, h = doc["resolution"]
+    return (
+        f"SH diffuse lighting of {doc['envmap']['name']} on scene {doc['scene']['name']} "
+        f"against a Mitsuba reference ({w}x{h}, 2 x {doc['spp']} spp, E/pi): {verdict}. "
+        f"The reference's noise floor is {_pct(floor['relative_rmse_mean'])} relative RMSE; "
+        f"the noise-corrected estimate resolves errors down to about "
+        f"{_pct(floor['corrected_resolution'])}. Smallest reconstructed value at order "
+        f"{top}: {_pct(doc['per_order'][str(top)]['unshadowed']['plain']['min_value_over_peak'])} "
+        f"of the peak (negative = ringing). Built in {doc['timing']['total_s']:.1f} s."
+    )
+
+
+def render_markdown(doc: dict) -> str:
+    """The text of ``report.md``."""
+    head = ["order"] + [t for t, _ in METRIC_COLUMNS]
+    lines = [
+        f"# shref accuracy report: {doc['envmap']['name']} on {doc['scene']['name']}",
+        "",
+        summarise(doc),
+        "",
+        f"Recommended order: **{doc['recommendation']['order']}** (metric "
+        f"`{doc['recommendation']['metric']}` against the "
+        f"{doc['recommendation']['reference']} reference, tolerance "
+        f"{doc['recommendation']['tolerance']:g}).",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
+    lines += ["| " + " | ".join(row) + " |" for row in metrics_rows(doc)]
+    nf = doc["noise_floor"]
+    lines += [
+        "",
+        "Noise floor (relative RMSE): one render "
+        f"{_pct(nf['unshadowed']['relative_rmse_single'])}, their average "
+        f"{_pct(nf['unshadowed']['relative_rmse_mean'])}; corrected-estimate resolution "
+        f"{_pct(nf['unshadowed']['corrected_resolution'])} "
+        f"({nf['unshadowed']['covered_pixels']} covered pixels).",
+        "",
+        "Quantity E/pi (radiance of a white Lambertian surface), Mitsuba world frame, "
+        "linear Rec.709. Plain metrics compare with the average of the two reference seeds "
+        "and include its noise; noise-corrected ones do not (see docs/report.md).",
+        "",
+        "Files: " + ", ".join(f"`{p}`" for p in sorted(set(doc["files"].values()))
+                              if not p.startswith("exr/")) + ", EXR images under `exr/`.",
+        "",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,64 @@
+"""The error-versus-order plot (log scale) with the reference's noise floor drawn."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+__all__ = ["error_vs_order_png"]
+
+
+def error_vs_order_png(doc: dict) -> bytes:
+    """PNG of relative RMSE versus SH order from a ``metrics.json`` document.
+
+    Drawn: the noise-corrected relative RMSE against the unshadowed reference (with its
+    z-sigma confidence interval; orders below the noise floor as a downward triangle at
+    the upper bound), the same against the shadowed reference, the plain relative RMSE
+    against the unshadowed reference (it flattens at the noise floor), the noise floor of
+    the averaged reference, the corrected estimator's resolution and the tolerance.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    orders = sorted(int(k) for k in doc["per_order"])
+    fig = Figure(figsize=(7.5, 3.8), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    tiny = 1e-6  # log axis: zeros are drawn at this floor
+    styles = {"unshadowed": ("C0", "o"), "shadowed": ("C1", "s")}
+    for ref, (colour, marker) in styles.items():
+        nc = [doc["per_order"][str(L)][ref]["noise_corrected"] for L in orders]
+        val = np.array([max(m["relative_rmse"], tiny) for m in nc])
+        lo = np.array([max(m["relative_rmse_lower_bound"], tiny) for m in nc])
+        hi = np.array([max(m["relative_rmse_upper_bound"], tiny) for m in nc])
+        below = np.array([m["below_noise_floor"] for m in nc])
+        x = np.array(orders, dtype=float) + (0.06 if ref == "shadowed" else 0.0)
+        ok = ~below
+        ax.errorbar(x[ok], val[ok], yerr=[val[ok] - lo[ok], hi[ok] - val[ok]], color=colour,
+                    marker=marker, ms=4, lw=1, capsize=2, ls="-",
+                    label=f"noise-corrected, {ref}")
+        if below.any():
+            ax.plot(x[below], hi[below], ls="none", marker="v", color=colour, ms=6,
+                    label=f"below noise floor (upper bound), {ref}")
+    plain = [max(doc["per_order"][str(L)]["unshadowed"]["plain"]["relative_rmse"], tiny)
+             for L in orders]
+    ax.plot(orders, plain, color="0.5", ls=":", marker=".", label="plain (vs noisy reference)")
+    floor = doc["noise_floor"]["unshadowed"]
+    ax.axhline(floor["relative_rmse_mean"], color="0.3", ls="--", lw=1,
+               label="noise floor of the reference")
+    ax.axhline(floor["corrected_resolution"], color="0.3", ls="-.", lw=1,
+               label="resolution of the corrected estimate")
+    rec = doc["recommendation"]
+    ax.axhline(rec["tolerance"], color="C3", lw=1, label=f"tolerance {rec['tolerance']:g}")
+    if rec["order"] is not None:
+        ax.axvline(rec["order"], color="C3", lw=0.8, ls=":")
+    ax.set_yscale("log")
+    ax.set_xticks(orders)
+    ax.set_xlabel("SH order L")
+    ax.set_ylabel("relative RMSE")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    return buf.getvalue()
