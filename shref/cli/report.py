@@ -1,0 +1,100 @@
+"""``shref report``: the accuracy report of SH diffuse lighting against a Mitsuba reference."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from ..errors import ShrefInputError
+from .common import add_envmap_options, envmap_from_args, parse_orders
+
+__all__ = ["add_parser", "run", "default_envmap", "parse_resolution"]
+
+#: Defaults of a bare ``shref report``: sized to finish in well under a minute on 2 cores
+#: (measured in docs/report.md).
+DEFAULT_SCENE = "sphere"
+DEFAULT_ORDERS = "0-8"
+DEFAULT_SPP = 256
+DEFAULT_RESOLUTION = "256x256"
+
+
+def default_envmap() -> str:
+    """The built-in map of a bare ``shref report``.
+
+    ``shref.envmap.builtin.DEFAULT_ENVMAP`` when the package defines one, else the first
+    of the sun-and-sky built-ins that exists, else ``builtin:polynomial`` (always there).
+    """
+    from ..envmap import builtin
+
+    default = getattr(builtin, "DEFAULT_ENVMAP", None)
+    if default:
+        return default if str(default).startswith("builtin:") else f"builtin:{default}"
+    for name in ("sunsky", "sun_sky"):
+        if name in builtin.BUILTIN_MAPS:
+            return f"builtin:{name}"
+    return "builtin:polynomial"
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    """'WxH' -> (W, H); ShrefInputError if malformed or not positive."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
+    if not m or int(m.group(1)) < 1 or int(m.group(2)) < 1:
+        raise ShrefInputError(f"resolution {text!r} not understood; write WIDTHxHEIGHT, "
+                              "e.g. 256x256")
+    return int(m.group(1)), int(m.group(2))
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "report"
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "report", help="accuracy report: SH versus a Mitsuba reference, by order",
+        description="Project an environment map onto SH, render the reference with Mitsuba "
+                    "(two seeds, shadowed and unshadowed) and write an HTML/Markdown/JSON "
+                    "report of the error of every order. With no arguments: the built-in "
+                    "default map on a sphere.")
+    p.add_argument("scene", nargs="?", default=DEFAULT_SCENE,
+                   help=f"scene name or file (default: {DEFAULT_SCENE})")
+    p.add_argument("--envmap", default=None,
+                   help="environment map file or builtin:NAME (default: the built-in sky)")
+    p.add_argument("--orders", default=DEFAULT_ORDERS,
+                   help=f"SH orders, e.g. 0-8 or 0,2,4 (default: {DEFAULT_ORDERS})")
+    p.add_argument("--spp", type=int, default=DEFAULT_SPP,
+                   help=f"samples per pixel of each reference seed (default: {DEFAULT_SPP})")
+    p.add_argument("--resolution", default=DEFAULT_RESOLUTION,
+                   help=f"image size WxH (default: {DEFAULT_RESOLUTION})")
+    p.add_argument("--window", default=None, help="window against ringing (default: none)")
+    p.add_argument("--tolerance", type=float, default=None,
+                   help="tolerance of the recommendation, noise-corrected relative RMSE "
+                        "(default: 0.01)")
+    p.add_argument("--seed", type=int, default=0, help="first reference seed (default 0)")
+    p.add_argument("-o", "--output", default=None,
+                   help="report directory (default: reports/SCENE-ENVMAP/)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_envmap_options(p)
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    from ..report import DEFAULT_TOLERANCE, build_report
+
+    orders = parse_orders(args.orders)
+    resolution = parse_resolution(args.resolution)
+    if args.spp < 1:
+        raise ShrefInputError(f"--spp must be >= 1, got {args.spp}")
+    tolerance = DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance
+    if not tolerance > 0:
+        raise ShrefInputError(f"--tolerance must be positive, got {args.tolerance}")
+    env = envmap_from_args(args.envmap or default_envmap(), args)
+    scene_name = Path(args.scene).stem if args.scene else DEFAULT_SCENE
+    output = args.output or str(Path("reports") / _slug(f"{scene_name}-{env.name}"))
+    report = build_report(args.scene, env, orders=orders, spp=args.spp, resolution=resolution,
+                          window=args.window, output_dir=output,
+                          progress=not args.no_progress, tolerance=tolerance, seed=args.seed)
+    print(f"report: {report.files['html']}")
+    print(f"        {report.files['markdown']}, {report.files['metrics']}")
+    print()
+    print(report.summary)
+    return 0
