@@ -96,12 +96,12 @@ def heatmap_png(values: np.ndarray, *, kind: str, limit: float, title: str,
     from matplotlib.figure import Figure
 
     if kind == "signed":
-        cmap, vmin, vmax = colormaps["RdBu_r"].copy(), -limit, limit
+        cmap, vmin, vmax = colormaps["RdBu_r"], -limit, limit
     elif kind == "relative":
-        cmap, vmin, vmax = colormaps["magma"].copy(), 0.0, limit
+        cmap, vmin, vmax = colormaps["magma"], 0.0, limit
     else:
         raise ValueError(f"kind must be 'signed' or 'relative', got {kind!r}")
-    cmap.set_bad(_BACKGROUND)
+    cmap = cmap.with_extremes(bad=_BACKGROUND)
     h, w = values.shape
     fig = Figure(figsize=(4.2, 3.6 * h / w + 0.4), dpi=100)
     FigureCanvasAgg(fig)
