@@ -1,0 +1,123 @@
+"""The report's metrics on real Mitsuba references of the default sphere scene.
+
+Each expectation comes from a closed form: constant radiance 1 gives E/π = 1; a map of
+band limit 2 is reproduced exactly from order 2; a small sun gives the clamped-cosine
+truncation error of Ramamoorthi & Hanrahan (2001): order 2 errs by 3/32 of the peak at the
+terminator and dips to -0.0396 of the peak at n·s = -8/15.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import shref
+from shref.envmap.analytic import AnalyticEnvMap
+from shref.envmap.builtin import constant_map, polynomial_map
+from shref.report import metrics
+
+render_module = pytest.importorskip("shref.reference.render",
+                                    reason="reference renderer not in this build")
+
+pytestmark = pytest.mark.slow
+
+
+def _render(env, orders, *, spp, n):
+    sh = shref.project(env.to_latlong(), max(orders))
+    return render_module.render_reference("sphere", env, sh, orders=orders, spp=spp,
+                                          resolution=(n, n), seed=0, cache=False,
+                                          progress=False)
+
+
+@pytest.fixture(scope="module")
+def constant_render(llvm_variant):
+    return _render(constant_map(), [0, 2], spp=16, n=32)
+
+
+def test_constant_map_renders_one_within_noise(constant_render):
+    r = constant_render
+    sel = metrics.covered(r.mask)
+    for name in ("unshadowed", "shadowed"):
+        a, b = (getattr(r, name)[i][sel].mean(axis=1) for i in (0, 1))  # grey map: use mean
+        mean = 0.5 * (a + b)
+        # standard error of the image mean from the two seeds' difference (pixels are
+        # independent; var of one pixel of the average is mean((a-b)^2)/4)
+        se = math.sqrt(float(((a - b) ** 2).mean()) / 4.0 / a.size)
+        assert abs(mean.mean() - 1.0) < 4.0 * se, name  # 4 SE: fixed seed, 6e-5 false alarm
+    np.testing.assert_allclose(r.sh[0][sel], 1.0, rtol=1e-5)  # float32 evaluation
+    m = metrics.error_metrics(r.sh[0], r.unshadowed[0], r.unshadowed[1], r.mask)
+    assert m["noise_corrected"]["status"] == "below_noise_floor"
+
+
+def test_band_limited_map_is_exact_from_order_2(tmp_path, llvm_variant):
+    """Through build_report: orders 0, 1 are resolved errors, orders >= 2 are noise."""
+    from shref.report import build_report, validate_metrics
+
+    rep = build_report("sphere", polynomial_map(), orders=[0, 1, 2, 3], spp=64,
+                       resolution=(48, 48), output_dir=tmp_path / "poly", progress=False)
+    validate_metrics(rep.metrics)
+    per = rep.metrics["per_order"]
+    for L in ("0", "1"):
+        nc = per[L]["unshadowed"]["noise_corrected"]
+        assert nc["status"] == "resolved" and nc["relative_rmse_lower_bound"] > 0.01, L
+    for L in ("2", "3"):
+        # the bilinear lat-long Mitsuba renders is not exactly band-limited, but its
+        # projection is exact, so what remains (< 1e-4) is far below this render's noise
+        assert per[L]["unshadowed"]["noise_corrected"]["status"] == "below_noise_floor", L
+    assert rep.recommended_order == 2
+    assert rep.files["html"].is_file() and rep.files["metrics"].is_file()
+
+
+def _sun_cap(direction, radius):
+    cos_r = math.cos(radius)
+    radiance = 1.0 / (math.pi * math.sin(radius) ** 2)  # E = 1 at normal incidence
+
+    def f(d):
+        inside = (d @ direction) >= cos_r
+        return np.repeat(np.where(inside, radiance, 0.0)[:, None], 3, axis=1)
+
+    return AnalyticEnvMap(f, name="sun_cap", source=f"test cap radius {radius:.4f} rad")
+
+
+def test_small_sun_terminator_error_and_ringing(constant_render, llvm_variant):
+    # the camera looks at the sphere along -v, v = mean covered normal (symmetry)
+    r0 = constant_render
+    v = r0.normal[metrics.covered(r0.mask)].mean(axis=0)
+    v /= np.linalg.norm(v)
+    # sun at 60 deg from v: the peak (n = s), the terminator (n.s = 0) and the ringing
+    # minimum (n.s = -8/15, 62 deg from v on the far side) are all in view
+    side = np.cross(v, [0.0, 1.0, 0.0] if abs(v[1]) < 0.9 else [1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    s = math.cos(math.radians(60)) * v + math.sin(math.radians(60)) * side
+    delta = math.radians(1.0)
+    r = _render(_sun_cap(s, delta), [2, 4, 6, 8], spp=64, n=128)
+    sel = metrics.covered(r.mask)
+    a, b = r.unshadowed[0], r.unshadowed[1]
+    got = {L: metrics.error_metrics(r.sh[L], a, b, r.mask) for L in (2, 4, 6, 8)}
+    peak = float((0.5 * (a + b))[sel].max())
+    # Expected max error: 3/32 for a point sun; a cap of radius δ has true irradiance
+    # 2δ/(3π) of the peak at the terminator, so the maximum is 3/32 - 0.212 δ = 0.0901
+    # for δ = 1° (1D quadrature of the cap, checked to 1e-5; the cap's Legendre
+    # coefficients change the SH side by < 1e-3 relative). Tolerance: 2e-3 for the
+    # lat-long sampling of the cap's edge (texel 0.18°: ±0.1° in δ moves 0.212 δ by 4e-4)
+    # and finite pixel density along the terminator, plus 5 standard deviations of the
+    # reference's per-pixel noise near the terminator (the max over pixels picks noise).
+    t = r.normal[sel] @ s
+    near = np.abs(t) < 0.05
+    noise = np.sqrt(0.25 * ((a - b)[sel][near] ** 2).mean()) / peak
+    expected = 3 / 32 - 2 * delta / (3 * math.pi)
+    m2 = got[2]["plain"]
+    assert abs(m2["max_abs_error_over_peak"] - expected) < 2e-3 + 5 * noise
+    # ...and it is at the terminator
+    err = np.abs(r.sh[2] - 0.5 * (a + b))[sel].max(axis=1)
+    assert abs(t[err.argmax()]) < 0.05
+    # ringing: min of the order-2 reconstruction is -0.03956 of the peak for δ = 1°
+    # (-0.03958 for a point); the peak itself carries the reference noise (< 1e-3 here)
+    assert m2["min_value_over_peak"] == pytest.approx(-0.03956, abs=1.5e-3)
+    # error falls with order (even orders: odd bands of the clamped cosine vanish)
+    errs = [got[L]["plain"]["max_abs_error_over_peak"] for L in (2, 4, 6, 8)]
+    assert all(x > y for x, y in zip(errs, errs[1:])), errs
+    rmse = [got[L]["noise_corrected"]["relative_rmse"] for L in (2, 4, 6, 8)]
+    assert all(x > y for x, y in zip(rmse, rmse[1:])), rmse
