@@ -118,6 +118,6 @@ def test_small_sun_terminator_error_and_ringing(constant_render, llvm_variant):
     assert m2["min_value_over_peak"] == pytest.approx(-0.03956, abs=1.5e-3)
     # error falls with order (even orders: odd bands of the clamped cosine vanish)
     errs = [got[L]["plain"]["max_abs_error_over_peak"] for L in (2, 4, 6, 8)]
-    assert all(x > y for x, y in zip(errs, errs[1:])), errs
+    assert np.all(np.diff(errs) < 0), errs
     rmse = [got[L]["noise_corrected"]["relative_rmse"] for L in (2, 4, 6, 8)]
-    assert all(x > y for x, y in zip(rmse, rmse[1:])), rmse
+    assert np.all(np.diff(rmse) < 0), rmse
