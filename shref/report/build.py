@@ -228,7 +228,10 @@ def write_report(render, sh, envmap, *, scene, orders, spp, window, output_dir, 
     mask = render.mask
     un_mean = render.unshadowed.mean(axis=0)
     sh_mean = render.shadowed.mean(axis=0)
-    self_shadowed = not np.array_equal(render.shadowed, render.unshadowed)
+    # error maps against the shadowed reference only where it differs from the unshadowed
+    # one by more than float32 rounding (a convex object does not shadow itself)
+    gap = float(np.abs(render.shadowed - render.unshadowed).max())
+    self_shadowed = gap > 1e-5 * max(float(np.abs(render.unshadowed).max()), 1e-30)
     k = I.exposure_for(un_mean, mask)
     png = {
         "envmap": I.png_bytes(I.envmap_preview(envmap)),
