@@ -118,7 +118,7 @@ class LatLongEnvMap(EnvMap):
         m4[:3, :3] = frame
         return {
             "type": "envmap",
-            "bitmap": mi.Bitmap(np.ascontiguousarray(data)),
+            "bitmap": mi.Bitmap(np.array(data, dtype=np.float32, order="C", copy=True)),  # writable copy
             "to_world": mi.ScalarTransform4f(m4.tolist()),
             "scale": float(scale),
         }

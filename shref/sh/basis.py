@@ -145,7 +145,9 @@ def real_sh_drjit(x, y, z, order: int) -> list:
     """
     if order < 0:
         raise ValueError(f"SH order must be >= 0, got {order}")
-    a, b = _recurrence_constants(order)
+    # Python floats, not numpy scalars: numpy's operators would pull the Dr.Jit arrays
+    # to the host (one kernel launch per operation) instead of tracing them.
+    a, b = (t.tolist() for t in _recurrence_constants(order))
     out: list = [None] * coefficient_count(order)
     sqrt2 = math.sqrt(2.0)
     diag = 1.0 / math.sqrt(4.0 * math.pi)
@@ -163,7 +165,7 @@ def real_sh_drjit(x, y, z, order: int) -> list:
             elif l == m + 1:
                 q = math.sqrt(2 * m + 3) * z * diag
             else:
-                q = a[l, m] * (z * q_prev - b[l, m] * q_prev2)
+                q = a[l][m] * (z * q_prev - b[l][m] * q_prev2)
             if l > m:
                 q_prev2, q_prev = q_prev, q
             if m == 0:

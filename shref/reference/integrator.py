@@ -1,0 +1,228 @@
+"""``shref_reference``: a Mitsuba integrator returning every ground-truth channel at once.
+
+For each camera ray it computes, from the **same** camera sample, emitter sample and BSDF
+sample (so every channel sees identical pixel filtering and footprint):
+
+``shadowed``  (the RGB output)
+    Direct illumination of the white diffuse surface by the environment, occlusion
+    included: an unbiased estimate of E_shadowed(n)/π. Sample consumption and arithmetic
+    are those of Mitsuba's ``direct`` integrator (one emitter sample, one BSDF sample,
+    power-heuristic MIS): with the same seed both give the same image (see the tests).
+``unshadowed.R/G/B``
+    The same two samples and weights without any visibility test, with the clamped
+    cosine taken at the shading normal directly (no one-sided BSDF test on the camera
+    direction): an unbiased estimate of E(n)/π = (1/π) ∫ L(ω) max(0, n·ω) dω, which is
+    what an SH irradiance model represents.
+``shadowed_m2.R/G/B``, ``unshadowed_m2.R/G/B``
+    Per-sample squares of the two estimates; with the box filter their pixel means give
+    the per-pixel sample variance (m2 - m1²) and so the standard error of each pixel.
+``normal.X/Y/Z``
+    The shading normal (Mitsuba world frame).
+``sh<L>.R/G/B`` for every requested order L
+    The order-L SH reconstruction of E/π at the shading normal, Σ_{l<=L} Â_l/π c_lm Y_lm.
+The film's alpha channel is the coverage (1 where the camera ray hits a shape).
+
+Every channel is 0 for a camera ray that misses (so pixel values are premultiplied by
+coverage at silhouettes) and the film must use the ``box`` pixel filter so no sample
+leaks into a neighbouring pixel.
+
+The SH coefficients (E/π, i.e. radiance coefficients times Â_l/π) and the coefficients'
+3x3 frame are uploaded as one evaluated Dr.Jit array (:meth:`ShrefReferenceIntegrator.set_sh`),
+not as Python literals, so a new map re-uses the compiled kernel. The basis is
+:func:`shref.sh.basis.real_sh_drjit`, evaluated at ``world_to_basis @ n``.
+
+References
+----------
+.. [1] E. Veach and L. Guibas, "Optimally combining sampling techniques for Monte Carlo
+       rendering", SIGGRAPH 1995 (power heuristic).
+.. [2] Mitsuba 3, ``src/integrators/direct.cpp`` (v3.9.1), the estimator mirrored here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..sh.basis import band_of, coefficient_count, real_sh_drjit
+from ..sh.coefficients import SHCoefficients
+
+__all__ = [
+    "INTEGRATOR_NAME",
+    "register",
+    "channel_layout",
+    "exitant_coefficients",
+    "make_integrator",
+]
+
+#: Name under which the integrator is registered with ``mi.register_integrator``.
+INTEGRATOR_NAME = "shref_reference"
+
+_registered: set[str] = set()
+
+
+def channel_layout(orders: list[int]) -> list[str]:
+    """AOV channel names, in order, produced for the requested SH ``orders``."""
+    names = []
+    for group in ("unshadowed", "shadowed_m2", "unshadowed_m2"):
+        names += [f"{group}.{c}" for c in "RGB"]
+    names += [f"normal.{c}" for c in "XYZ"]
+    for order in orders:
+        names += [f"sh{order}.{c}" for c in "RGB"]
+    return names
+
+
+def exitant_coefficients(sh: SHCoefficients) -> np.ndarray:
+    """Coefficients ((L+1)², 3) of E/π from coefficients of any quantity."""
+    if sh.quantity == "radiance":
+        return sh.converted("exitant").coefficients
+    if sh.quantity == "irradiance":
+        return sh.coefficients / np.pi
+    return sh.coefficients
+
+
+def _mis_power(pdf_a, pdf_b):
+    import drjit as dr
+
+    a2 = pdf_a * pdf_a
+    w = a2 / (a2 + pdf_b * pdf_b)
+    return dr.select(dr.isfinite(w), w, 0.0)
+
+
+def _define_class():
+    import drjit as dr
+    import mitsuba as mi
+
+    class ShrefReferenceIntegrator(mi.SamplingIntegrator):
+        """Shadowed, unshadowed, normal and SH channels from one set of samples.
+
+        Plugin parameters: ``orders`` (string, comma-separated SH orders, default "").
+        Call :meth:`set_sh` before rendering when orders are requested.
+        """
+
+        def __init__(self, props):
+            super().__init__(props)
+            text = props.get("orders", "") if props.has_property("orders") else ""
+            self.orders = sorted({int(t) for t in str(text).split(",") if t.strip()})
+            self.max_order = max(self.orders) if self.orders else -1
+            self._packed = None
+
+        def set_sh(self, sh: SHCoefficients) -> None:
+            """Upload the E/π coefficients and frame of ``sh`` (order >= max(orders))."""
+            if self.max_order < 0:
+                return
+            if sh.order < self.max_order:
+                raise ValueError(f"SH of order {sh.order} cannot give order {self.max_order}")
+            c = exitant_coefficients(sh.truncated(self.max_order))
+            values = np.concatenate([np.asarray(sh.world_to_basis).ravel(), c.ravel()])
+            # One opaque scalar per value: kernel parameters, not literals, so another map
+            # re-uses the compiled kernel (and, unlike gathers, costs nothing per lane).
+            self._packed = [dr.opaque(mi.Float, float(v)) for v in values]
+
+        def aov_names(self):
+            return channel_layout(self.orders)
+
+        def _sh_channels(self, n, active):
+            """List of 3 * len(orders) Floats: Σ_{l<=L} c'_lm Y_lm(F n) per order L."""
+            if self.max_order < 0:
+                return []
+            if self._packed is None:
+                raise RuntimeError("set_sh() must be called before rendering SH orders")
+            f = self._packed[:9]
+            x = f[0] * n.x + f[1] * n.y + f[2] * n.z
+            y = f[3] * n.x + f[4] * n.y + f[5] * n.z
+            z = f[6] * n.x + f[7] * n.y + f[8] * n.z
+            basis = real_sh_drjit(x, y, z, self.max_order)
+            bands = band_of(self.max_order)
+            out, acc = [], [mi.Float(0.0), mi.Float(0.0), mi.Float(0.0)]
+            k = 0
+            for band in range(self.max_order + 1):
+                while k < coefficient_count(self.max_order) and bands[k] == band:
+                    for ch in range(3):
+                        coef = self._packed[9 + 3 * k + ch]
+                        acc[ch] = dr.fma(coef, basis[k], acc[ch])
+                    k += 1
+                if band in self.orders:
+                    out += list(acc)
+            return out
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            si = scene.ray_intersect(ray, active)
+            valid = mi.Bool(active) & si.is_valid()
+            env = scene.environment()
+            ctx = mi.BSDFContext()
+            bsdf = si.bsdf(ray)
+            n = si.sh_frame.n
+
+            # -- emitter sampling (same draw as `direct`: next_2d) ---------------------
+            ds, emitter_weight = scene.sample_emitter_direction(
+                si, sampler.next_2d(valid), False, valid)
+            active_e = valid & (ds.pdf != 0.0)
+            wo = si.to_local(ds.d)
+            bsdf_val, bsdf_pdf = bsdf.eval_pdf(ctx, si, wo, active_e)
+            visible = ~scene.ray_test(si.spawn_ray_to(ds.p), active_e)
+            mis_e = dr.select(ds.delta, 1.0, _mis_power(ds.pdf, bsdf_pdf))
+            shadowed_e = dr.select(active_e & visible, mis_e * bsdf_val * emitter_weight, 0.0)
+            cos_e = dr.maximum(mi.Frame3f.cos_theta(wo), 0.0)
+            pdf_cos_e = cos_e * dr.inv_pi
+            mis_ue = dr.select(ds.delta, 1.0, _mis_power(ds.pdf, pdf_cos_e))
+            unshadowed_e = dr.select(active_e, mis_ue * pdf_cos_e * emitter_weight, 0.0)
+
+            # -- BSDF sampling (the draws of `direct`, whose compiled C++ evaluates the
+            # arguments `next_1d(), next_2d()` right to left: next_2d first) ------------
+            sample2 = sampler.next_2d(valid)
+            sample1 = sampler.next_1d(valid)
+            bs, bs_weight = bsdf.sample(ctx, si, sample1, sample2, valid)
+            d = si.to_world(bs.wo)
+            si_env = dr.zeros(mi.SurfaceInteraction3f)
+            si_env.wi = -d
+            si_env.wavelengths = si.wavelengths
+            ds_b = dr.zeros(mi.DirectionSample3f)
+            ds_b.d = d
+            ds_b.emitter = mi.EmitterPtr(env)
+            active_b = valid & (bs.pdf > 0.0)
+            radiance = env.eval(si_env, active_b)
+            emitter_pdf = scene.pdf_emitter_direction(si, ds_b, active_b)
+            mis_b = _mis_power(bs.pdf, emitter_pdf)
+            missed = ~scene.ray_test(si.spawn_ray(d), active_b)
+            shadowed_b = dr.select(active_b & missed & dr.any(bs_weight != 0.0),
+                                   bs_weight * radiance * mis_b, 0.0)
+            unshadowed_b = dr.select(active_b, radiance * mis_b, 0.0)
+
+            shadowed = dr.select(valid, shadowed_e + shadowed_b, 0.0)
+            unshadowed = dr.select(valid, unshadowed_e + unshadowed_b, 0.0)
+            aovs = [unshadowed[0], unshadowed[1], unshadowed[2]]
+            aovs += [shadowed[i] * shadowed[i] for i in range(3)]
+            aovs += [unshadowed[i] * unshadowed[i] for i in range(3)]
+            aovs += [dr.select(valid, n[i], 0.0) for i in range(3)]
+            aovs += [dr.select(valid, v, 0.0) for v in self._sh_channels(n, valid)]
+            return shadowed, valid, aovs
+
+        def to_string(self):
+            return f"ShrefReferenceIntegrator[orders={self.orders}]"
+
+    return ShrefReferenceIntegrator
+
+
+def register() -> None:
+    """Register ``shref_reference`` for the active Mitsuba variant (idempotent)."""
+    import mitsuba as mi
+
+    variant = mi.variant()
+    if variant in _registered:
+        return
+    cls = _define_class()
+    mi.register_integrator(INTEGRATOR_NAME, lambda props: cls(props))
+    _registered.add(variant)
+
+
+def make_integrator(orders: list[int], sh: SHCoefficients | None = None):
+    """A ready ``shref_reference`` integrator for ``orders`` with ``sh`` uploaded."""
+    import mitsuba as mi
+
+    register()
+    integrator = mi.load_dict({"type": INTEGRATOR_NAME,
+                               "orders": ",".join(str(o) for o in orders)})
+    if orders:
+        if sh is None:
+            raise ValueError("SH orders requested but no coefficients given")
+        integrator.set_sh(sh)
+    return integrator
