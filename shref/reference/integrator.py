@@ -150,7 +150,9 @@ def _define_class():
             env = scene.environment()
             ctx = mi.BSDFContext()
             bsdf = si.bsdf(ray)
-            n = si.sh_frame.n
+            # The shading normal on the camera's side (two-sided surfaces seen from
+            # behind shade with the flipped normal, as Mitsuba's `twosided` does).
+            n = dr.select(mi.Frame3f.cos_theta(si.wi) < 0.0, -si.sh_frame.n, si.sh_frame.n)
 
             # -- emitter sampling (same draw as `direct`: next_2d) ---------------------
             ds, emitter_weight = scene.sample_emitter_direction(
@@ -161,7 +163,7 @@ def _define_class():
             visible = ~scene.ray_test(si.spawn_ray_to(ds.p), active_e)
             mis_e = dr.select(ds.delta, 1.0, _mis_power(ds.pdf, bsdf_pdf))
             shadowed_e = dr.select(active_e & visible, mis_e * bsdf_val * emitter_weight, 0.0)
-            cos_e = dr.maximum(mi.Frame3f.cos_theta(wo), 0.0)
+            cos_e = dr.maximum(dr.dot(n, ds.d), 0.0)
             pdf_cos_e = cos_e * dr.inv_pi
             mis_ue = dr.select(ds.delta, 1.0, _mis_power(ds.pdf, pdf_cos_e))
             unshadowed_e = dr.select(active_e, mis_ue * pdf_cos_e * emitter_weight, 0.0)
@@ -171,21 +173,24 @@ def _define_class():
             sample2 = sampler.next_2d(valid)
             sample1 = sampler.next_1d(valid)
             bs, bs_weight = bsdf.sample(ctx, si, sample1, sample2, valid)
-            d = si.to_world(bs.wo)
+            # The same cosine-distributed direction about the camera-side normal: for a
+            # white (two-sided) diffuse BSDF it is exactly the BSDF's sampled direction.
+            w = mi.warp.square_to_cosine_hemisphere(sample2)
+            pdf_u = mi.warp.square_to_cosine_hemisphere_pdf(w)
+            d = dr.fma(si.sh_frame.s, w.x, dr.fma(si.sh_frame.t, w.y, n * w.z))
             si_env = dr.zeros(mi.SurfaceInteraction3f)
             si_env.wi = -d
             si_env.wavelengths = si.wavelengths
             ds_b = dr.zeros(mi.DirectionSample3f)
             ds_b.d = d
             ds_b.emitter = mi.EmitterPtr(env)
-            active_b = valid & (bs.pdf > 0.0)
+            active_b = valid & (pdf_u > 0.0)
             radiance = env.eval(si_env, active_b)
             emitter_pdf = scene.pdf_emitter_direction(si, ds_b, active_b)
-            mis_b = _mis_power(bs.pdf, emitter_pdf)
             missed = ~scene.ray_test(si.spawn_ray(d), active_b)
-            shadowed_b = dr.select(active_b & missed & dr.any(bs_weight != 0.0),
-                                   bs_weight * radiance * mis_b, 0.0)
-            unshadowed_b = dr.select(active_b, radiance * mis_b, 0.0)
+            shadowed_b = dr.select(active_b & missed & (bs.pdf > 0.0) & dr.any(bs_weight != 0.0),
+                                   bs_weight * radiance * _mis_power(bs.pdf, emitter_pdf), 0.0)
+            unshadowed_b = dr.select(active_b, radiance * _mis_power(pdf_u, emitter_pdf), 0.0)
 
             shadowed = dr.select(valid, shadowed_e + shadowed_b, 0.0)
             unshadowed = dr.select(valid, unshadowed_e + unshadowed_b, 0.0)

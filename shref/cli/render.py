@@ -1,0 +1,65 @@
+"""``shref render``: ground-truth reference channels of a scene under a map, as EXR."""
+
+from __future__ import annotations
+
+from ..errors import ShrefInputError
+from .common import add_envmap_options, envmap_from_args, parse_orders
+
+
+def _parse_resolution(text: str | None):
+    if text is None:
+        return None
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ShrefInputError(f"resolution {text!r} not understood; write WxH, e.g. 128x128") \
+            from None
+    return w, h
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("render", help="render reference E/pi channels (Mitsuba) to EXR",
+                       description="Render SCENE (built-in name: sphere, occlusion, torus; or "
+                       "a Mitsuba XML file, whose BSDFs become white diffuse and whose "
+                       "emitters are replaced by the map) under --envmap: two independent "
+                       "renders of the shadowed and unshadowed E/pi, the shading normal, "
+                       "coverage and the SH reconstruction of each order.")
+    p.add_argument("scene", help="built-in scene name or Mitsuba XML file")
+    p.add_argument("--envmap", required=True, help="image file or builtin:NAME")
+    p.add_argument("--spp", type=int, default=64, help="samples per pixel of each of the two "
+                   "renders (default 64)")
+    p.add_argument("--resolution", default=None, help="WxH (default: the scene's film)")
+    p.add_argument("--orders", default="0-8", help="SH orders, e.g. 0-8 or 2,4 (default 0-8)")
+    p.add_argument("--coefficients", default=None, help="SH coefficients JSON to reconstruct "
+                   "(default: exact projection of the map to max(orders))")
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--no-cache", action="store_true", help="neither read nor write the "
+                   "render cache ($SHREF_CACHE_DIR or ~/.cache/shref/renders)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("-o", "--output", required=True, help="output directory (render.exr, "
+                   "metadata.json)")
+    add_envmap_options(p)
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    from ..reference import render_reference
+    from ..sh import load_coefficients, project
+
+    resolution = _parse_resolution(args.resolution)
+    orders = parse_orders(args.orders) if args.orders.strip() else []
+    env = envmap_from_args(args.envmap, args)
+    if args.coefficients is not None:
+        sh = load_coefficients(args.coefficients)
+    else:
+        sh = project(env, max(orders)) if orders else None
+    render = render_reference(args.scene, env, sh, orders=orders, spp=args.spp,
+                              resolution=resolution, seed=args.seed,
+                              cache=not args.no_cache, progress=not args.no_progress)
+    path = render.save(args.output)
+    w, h = render.resolution
+    how = "from cache" if render.metadata.get("cache", {}).get("hit") else (
+        f"in {render.metadata['render_seconds']:.2f} s")
+    print(f"wrote {path} ({w}x{h}, {render.metadata['spp']} spp x 2, orders "
+          f"{render.orders}, {how})")
+    return 0

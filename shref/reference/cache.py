@@ -1,0 +1,147 @@
+"""Content-addressed cache of reference renders.
+
+Key: SHA-256 of a canonical JSON of everything a render depends on: the scene file's
+bytes and those of every file it references (meshes), the lat-long map Mitsuba renders
+(node data, shape and frame), spp, resolution, seed, SH orders and the E/π coefficients
+with their frame, the Mitsuba variant and the shref version (which pins the integrator).
+
+Location: ``$SHREF_CACHE_DIR`` if set, else ``~/.cache/shref/renders``. Each entry is a
+directory ``<key>/`` holding a saved :class:`~shref.reference.render.ReferenceRender`
+plus ``checksum.json`` (SHA-256 of each file), written atomically as a whole. Before reuse
+the checksums are verified; an entry that fails (truncated, edited, unreadable) is
+reported on stderr, ignored and replaced by the fresh render.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import sys
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+
+from .._atomic import atomic_directory
+from ..errors import ShrefInputError
+from .integrator import exitant_coefficients
+from .scenes import referenced_files
+
+__all__ = ["RenderCache", "render_key", "default_cache_dir", "envmap_hash"]
+
+_CHECKSUM = "checksum.json"
+
+
+def default_cache_dir() -> Path:
+    """``$SHREF_CACHE_DIR`` or ``~/.cache/shref/renders``."""
+    env = os.environ.get("SHREF_CACHE_DIR")
+    return Path(env) if env else Path.home() / ".cache" / "shref" / "renders"
+
+
+def _file_hash(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def envmap_hash(envmap) -> str:
+    """SHA-256 of the lat-long map Mitsuba renders for ``envmap`` (data, shape, frame)."""
+    latlong = envmap.to_latlong()
+    h = hashlib.sha256()
+    h.update(repr(latlong.data.shape).encode())
+    h.update(np.ascontiguousarray(latlong.data, dtype=np.float32).tobytes())
+    h.update(np.asarray(latlong.to_world, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def render_key(scene_path: str | PathLike, envmap, sh, *, orders, spp, resolution, seed,
+               variant) -> str:
+    """The cache key (hex SHA-256) of a render; see the module docstring."""
+    from .. import __version__
+
+    scene_path = Path(scene_path)
+    files = {}
+    for ref in referenced_files(scene_path):
+        try:
+            files[ref.name + ":" + str(len(files))] = _file_hash(ref)
+        except OSError:
+            files[str(ref)] = "missing"
+    coeffs = None
+    if orders:
+        c = exitant_coefficients(sh.truncated(max(orders)))
+        coeffs = hashlib.sha256(np.ascontiguousarray(c, dtype=np.float64).tobytes()
+                                + np.asarray(sh.world_to_basis, dtype=np.float64).tobytes()
+                                ).hexdigest()
+    doc = {
+        "scene": _file_hash(scene_path), "scene_files": files,
+        "envmap": envmap_hash(envmap), "spp": int(spp),
+        "resolution": None if resolution is None else [int(v) for v in resolution],
+        "seed": int(seed), "orders": [int(o) for o in orders], "coefficients": coeffs,
+        "variant": variant, "shref_version": __version__,
+    }
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+class RenderCache:
+    """Renders stored by key under ``root`` (default :func:`default_cache_dir`)."""
+
+    def __init__(self, root: str | PathLike | None = None):
+        self.root = Path(root) if root is not None else default_cache_dir()
+
+    def path(self, key: str) -> Path:
+        """Directory of entry ``key``."""
+        return self.root / key
+
+    def _verify(self, entry: Path) -> str | None:
+        """None if ``entry`` is intact, else what is wrong."""
+        try:
+            sums = json.loads((entry / _CHECKSUM).read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            return f"unreadable {_CHECKSUM} ({exc})"
+        if not isinstance(sums, dict) or not sums:
+            return f"malformed {_CHECKSUM}"
+        for name, digest in sums.items():
+            try:
+                if _file_hash(entry / name) != digest:
+                    return f"checksum mismatch for {name}"
+            except OSError as exc:
+                return f"cannot read {name} ({exc.strerror})"
+        return None
+
+    def get(self, key: str):
+        """The cached :class:`ReferenceRender` of ``key``, or None (missing or corrupt)."""
+        from .render import ReferenceRender
+
+        entry = self.path(key)
+        if not entry.is_dir():
+            return None
+        problem = self._verify(entry)
+        if problem is None:
+            try:
+                render = ReferenceRender.load(entry)
+            except ShrefInputError as exc:
+                problem = str(exc)
+        if problem is not None:
+            print(f"shref: ignoring corrupt cache entry {entry}: {problem}", file=sys.stderr)
+            shutil.rmtree(entry, ignore_errors=True)
+            return None
+        render.metadata = {**render.metadata, "cache": {"hit": True, "key": key}}
+        return render
+
+    def put(self, key: str, render) -> Path:
+        """Store ``render`` under ``key`` atomically (an existing entry is replaced)."""
+        entry = self.path(key)
+        with atomic_directory(entry) as staging:
+            render.save(staging / "render")
+            sums = {}
+            for f in sorted((staging / "render").iterdir()):
+                os.replace(f, staging / f.name)
+                sums[f.name] = _file_hash(staging / f.name)
+            (staging / "render").rmdir()
+            (staging / _CHECKSUM).write_text(json.dumps(sums, indent=1) + "\n",
+                                             encoding="utf-8")
+        return entry

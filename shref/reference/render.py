@@ -1,0 +1,391 @@
+"""``render_reference``: ground-truth E/π images of a scene under an environment map.
+
+Quantity everywhere: **E/π**, the radiance leaving a white Lambertian surface
+(reflectance 1) lit directly by the environment (no interreflection), linear Rec.709 RGB.
+
+Two independent renders (seeds) of the shadowed and unshadowed estimates are kept, so
+that error metrics can remove the reference noise: for a prediction s and the two
+renders a, b, mean((s - a)(s - b)) estimates the squared error of s without the noise
+term and mean((a - b)²)/2 the noise variance (GROUNDWORK, "Ground truth"). Each render
+also carries its per-pixel variance estimate (from per-sample second moments).
+
+All channels come from the same camera rays through the ``box`` pixel filter and are
+premultiplied by coverage: a sample whose camera ray misses contributes 0. Divide by
+``mask`` for the mean over the covered part of a pixel; ``mask == 1`` selects pixels
+fully covered by one or more surfaces.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+import time
+from collections.abc import Iterable
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+
+from .._atomic import atomic_directory
+from ..errors import ShrefInputError
+from ..sh.coefficients import SHCoefficients
+from .integrator import INTEGRATOR_NAME, channel_layout, make_integrator
+from .scenes import BUILTIN_SCENES, load_scene, resolve_scene
+
+__all__ = ["ReferenceRender", "render_reference", "mitsuba_seed", "FORMAT_ID", "QUANTITY"]
+
+FORMAT_ID = "shref.reference-render/1"
+
+QUANTITY = ("E/pi: radiance leaving a white Lambertian surface (reflectance 1) lit directly "
+            "by the environment map, linear Rec.709 RGB; premultiplied by coverage")
+
+#: Samples (pixels x spp) traced per Mitsuba call: bounds memory and paces the progress bar.
+SAMPLES_PER_PASS = 1 << 22
+_PASS_BITS = 12
+_MAX_SEED = (1 << (32 - _PASS_BITS - 1)) - 1
+
+_EXR_NAME = "render.exr"
+_META_NAME = "metadata.json"
+
+
+def mitsuba_seed(seed: int, run: int, pass_index: int) -> int:
+    """Mitsuba seed of pass ``pass_index`` of render ``run`` (0 or 1) for a user ``seed``.
+
+    ((2 seed + run) << 12) | pass: distinct for every (seed, run, pass), so no two passes
+    of any two renders share a random stream (Mitsuba's independent sampler hashes the
+    seed with the sample index, TEA).
+    """
+    return ((2 * seed + run) << _PASS_BITS) | pass_index
+
+
+@dataclasses.dataclass
+class ReferenceRender:
+    """Reference channels of one scene under one map (numpy float32, rows top to bottom).
+
+    Attributes
+    ----------
+    shadowed
+        (2, H, W, 3): two independent renders of E_shadowed/π (occlusion included).
+    unshadowed
+        (2, H, W, 3): the same samples without visibility: E(n)/π, what SH represents.
+    normal
+        (H, W, 3): shading normal (Mitsuba world frame, camera side), coverage-weighted
+        mean over both renders' samples (not renormalised).
+    mask
+        (H, W): coverage in [0, 1] (fraction of samples hitting a surface).
+    sh
+        order -> (H, W, 3): SH reconstruction of E/π of that order at each sample's
+        shading normal, averaged like ``normal``.
+    metadata
+        JSON-ready facts: scene, envmap, spp, resolution, seeds, variant, timings, ...
+    shadowed_variance, unshadowed_variance
+        (2, H, W, 3): per-pixel variance of each render's pixel mean, from per-sample
+        second moments, (m2 - m1²)/(spp - 1); NaN when spp == 1.
+    """
+
+    shadowed: np.ndarray
+    unshadowed: np.ndarray
+    normal: np.ndarray
+    mask: np.ndarray
+    sh: dict
+    metadata: dict
+    shadowed_variance: np.ndarray | None = None
+    unshadowed_variance: np.ndarray | None = None
+
+    @property
+    def resolution(self) -> tuple[int, int]:
+        """(width, height)."""
+        return int(self.mask.shape[1]), int(self.mask.shape[0])
+
+    @property
+    def orders(self) -> list[int]:
+        """SH orders present, ascending."""
+        return sorted(self.sh)
+
+    # -- files ---------------------------------------------------------------------------
+    def _channels(self) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+
+        def put(name: str, image: np.ndarray, labels: str) -> None:
+            for i, c in enumerate(labels):
+                out[f"{name}.{c}"] = np.ascontiguousarray(image[..., i], dtype=np.float32)
+
+        for run, tag in enumerate("ab"):
+            put(f"shadowed_{tag}", self.shadowed[run], "RGB")
+            put(f"unshadowed_{tag}", self.unshadowed[run], "RGB")
+            if self.shadowed_variance is not None:
+                put(f"shadowed_var_{tag}", self.shadowed_variance[run], "RGB")
+            if self.unshadowed_variance is not None:
+                put(f"unshadowed_var_{tag}", self.unshadowed_variance[run], "RGB")
+        put("normal", self.normal, "XYZ")
+        out["mask.Y"] = np.ascontiguousarray(self.mask, dtype=np.float32)
+        for order in self.orders:
+            put(f"sh{order}", self.sh[order], "RGB")
+        return out
+
+    def save(self, directory: str | PathLike) -> Path:
+        """Write ``render.exr`` (every channel, float32) and ``metadata.json``, atomically.
+
+        The EXR's channels are ``shadowed_a.R`` ... (render a), ``shadowed_b.*`` (render
+        b), ``unshadowed_a/b.*``, ``shadowed_var_a/b.*``, ``unshadowed_var_a/b.*``,
+        ``normal.X/Y/Z``, ``mask.Y`` and ``sh<L>.R/G/B``; its header attribute
+        ``shref_metadata`` holds the metadata JSON too. The directory is replaced whole.
+        """
+        import OpenEXR
+
+        meta_text = json.dumps({"format": FORMAT_ID, **self.metadata}, indent=1,
+                               sort_keys=True, allow_nan=False, default=_json_default)
+        header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage,
+                  "shref_metadata": meta_text}
+        directory = Path(directory)
+        with atomic_directory(directory) as staging:
+            OpenEXR.File(header, self._channels()).write(str(staging / _EXR_NAME))
+            (staging / _META_NAME).write_text(meta_text + "\n", encoding="utf-8")
+        return directory
+
+    @classmethod
+    def load(cls, directory: str | PathLike) -> ReferenceRender:
+        """Read a directory written by :meth:`save`; ShrefInputError naming what is wrong."""
+        import OpenEXR
+
+        directory = Path(directory)
+        exr, meta_path = directory / _EXR_NAME, directory / _META_NAME
+        for p in (exr, meta_path):
+            if not p.is_file():
+                raise ShrefInputError("missing; not a shref reference render directory", p)
+        try:
+            meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ShrefInputError(f"cannot read render metadata: {exc}", meta_path) from None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT_ID:
+            raise ShrefInputError(f"'format' is not {FORMAT_ID!r}", meta_path)
+        meta.pop("format")
+        try:
+            channels = {k: np.asarray(v.pixels, dtype=np.float32)
+                        for k, v in OpenEXR.File(str(exr), separate_channels=True)
+                        .channels().items()}
+        except Exception as exc:  # the OpenEXR bindings raise several types on bad files
+            raise ShrefInputError(f"cannot decode render EXR: {exc}", exr) from None
+
+        def get(name: str, labels: str, *, optional: bool = False):
+            keys = [f"{name}.{c}" for c in labels]
+            if not all(k in channels for k in keys):
+                if optional:
+                    return None
+                raise ShrefInputError(f"EXR lacks channels {name}.{labels}", exr)
+            return np.stack([channels[k] for k in keys], axis=-1)
+
+        def pair(name: str, *, optional: bool = False):
+            a = get(f"{name}_a", "RGB", optional=optional)
+            b = get(f"{name}_b", "RGB", optional=optional)
+            return None if a is None or b is None else np.stack([a, b])
+
+        if "mask.Y" not in channels:
+            raise ShrefInputError("EXR lacks channel mask.Y", exr)
+        orders = sorted(int(k[2:].split(".")[0]) for k in channels
+                        if k.startswith("sh") and k.endswith(".R") and k[2:-2].isdigit())
+        return cls(
+            shadowed=pair("shadowed"), unshadowed=pair("unshadowed"),
+            normal=get("normal", "XYZ"), mask=channels["mask.Y"],
+            sh={o: get(f"sh{o}", "RGB") for o in orders}, metadata=meta,
+            shadowed_variance=pair("shadowed_var", optional=True),
+            unshadowed_variance=pair("unshadowed_var", optional=True))
+
+
+def _json_default(value):
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating,)):
+        return float(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def _check_int(name: str, value, lo: int, hi: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ShrefInputError(f"{name} must be an integer, got {value!r}")
+    if value < lo or (hi is not None and value > hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise ShrefInputError(f"{name} must be {rng}, got {value}")
+    return int(value)
+
+
+def _check_orders(orders: Iterable[int], sh: SHCoefficients | None) -> list[int]:
+    out = sorted({_check_int("SH order", o, 0) for o in orders})
+    if out and sh is None:
+        raise ShrefInputError("SH orders requested but no coefficients (sh) given")
+    if out and sh.order < out[-1]:
+        raise ShrefInputError(
+            f"coefficients of order {sh.order} cannot give order {out[-1]}; project the map "
+            f"to order >= {out[-1]}")
+    return out
+
+
+def _split_passes(spp: int, pixels: int) -> list[int]:
+    per_pass = max(1, SAMPLES_PER_PASS // pixels)
+    count = math.ceil(spp / per_pass)
+    if count >= 1 << _PASS_BITS:
+        raise ShrefInputError(f"spp {spp} at {pixels} pixels needs too many passes ({count})")
+    base, extra = divmod(spp, count)
+    return [base + (1 if i < extra else 0) for i in range(count)]
+
+
+def _render_run(scene, integrator, passes: list[int], seed: int, run: int, names, bar):
+    """Sum over passes of spp_i x developed channels -> dict name -> (H, W) float64 mean."""
+    import mitsuba as mi
+
+    total = None
+    for p, spp in enumerate(passes):
+        image = np.array(mi.render(scene, integrator=integrator, spp=spp,
+                                   seed=mitsuba_seed(seed, run, p)), dtype=np.float64)
+        total = spp * image if total is None else total + spp * image
+        bar.update(1)
+    mean = total / sum(passes)
+    return {name: mean[..., i] for i, name in enumerate(names)}
+
+
+def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *,
+                     orders: Iterable[int] = (), spp: int = 64,
+                     resolution: tuple[int, int] | None = None, seed: int = 0,
+                     cache: bool = True, progress: bool = True) -> ReferenceRender:
+    """Render the reference channels of ``scene`` under ``envmap``: two independent seeds.
+
+    Parameters
+    ----------
+    scene
+        A built-in scene name (``"sphere"``, ``"occlusion"``, ``"torus"``) or a Mitsuba
+        XML file; shref's scene rules apply (:mod:`shref.reference.scenes`).
+    envmap
+        The :class:`~shref.envmap.base.EnvMap`; Mitsuba renders ``envmap.to_mitsuba()``.
+    sh
+        Coefficients of order >= max(orders) (radiance, irradiance or exitant; any
+        ``world_to_basis``); order L uses ``sh.truncated(L)``. May be None if no orders.
+    orders
+        SH orders whose reconstruction channels to produce.
+    spp
+        Samples per pixel of *each* of the two renders.
+    resolution
+        (width, height); None keeps the scene film's own (built-ins: small defaults).
+    seed
+        User seed in [0, 2^19); the renders use :func:`mitsuba_seed` (seed, 0|1, pass).
+    cache
+        Reuse / store the result in the render cache (:mod:`shref.reference.cache`).
+    progress
+        tqdm progress bar on stderr (shown only when stderr is a terminal).
+
+    Returns
+    -------
+    ReferenceRender
+
+    Raises
+    ------
+    ShrefInputError
+        Bad scene file, scene with no visible object, bad orders/spp/resolution/seed.
+    """
+    from .. import __version__
+    from .._backend import select_variant
+
+    variant = select_variant()
+    spp = _check_int("spp", spp, 1)
+    seed = _check_int("seed", seed, 0, _MAX_SEED)
+    orders = _check_orders(orders, sh)
+    if resolution is not None:
+        if len(tuple(resolution)) != 2:
+            raise ShrefInputError(f"resolution must be (width, height), got {resolution!r}")
+        resolution = tuple(_check_int("resolution", int(v) if isinstance(v, np.integer) else v,
+                                      1, 16384) for v in resolution)
+    path = resolve_scene(scene)
+
+    key = None
+    if cache:
+        from .cache import RenderCache, render_key
+
+        store = RenderCache()
+        key = render_key(path, envmap, sh, orders=orders, spp=spp, resolution=resolution,
+                         seed=seed, variant=variant)
+        hit = store.get(key)
+        if hit is not None:
+            return hit
+
+    mi_scene = load_scene(path, envmap, resolution=resolution)
+    width, height = (int(v) for v in mi_scene.sensors()[0].film().size())
+    integrator = make_integrator(orders, sh)
+    names = ["R", "G", "B", "A"] + channel_layout(orders)
+    passes = _split_passes(spp, width * height)
+
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    runs = []
+    with tqdm(total=2 * len(passes), desc=f"render {path.name} {spp} spp x 2", unit="pass",
+              file=sys.stderr, disable=not progress or not sys.stderr.isatty(),
+              leave=False) as bar:
+        for run in (0, 1):
+            channels = _render_run(mi_scene, integrator, passes, seed, run, names, bar)
+            if run == 0 and not np.any(channels["A"] > 0):
+                raise ShrefInputError("no object is visible from the camera (coverage is 0 "
+                                      "in every pixel)", path)
+            runs.append(channels)
+    seconds = time.perf_counter() - start
+
+    def rgb(ch, name, labels="RGB"):
+        return np.stack([ch[f"{name}{c}"] for c in labels], axis=-1)
+
+    def variance(ch, name):
+        if spp == 1:
+            return np.full((height, width, 3), np.nan)
+        mean = rgb(ch, "") if name == "shadowed" else rgb(ch, "unshadowed.")
+        m2 = rgb(ch, f"{name}_m2.")
+        return np.maximum(m2 - mean * mean, 0.0) / (spp - 1)
+
+    def f32(a):
+        return np.ascontiguousarray(a, dtype=np.float32)
+
+    shadowed = f32([rgb(ch, "") for ch in runs])
+    unshadowed = f32([rgb(ch, "unshadowed.") for ch in runs])
+    normal = f32(0.5 * (rgb(runs[0], "normal.", "XYZ") + rgb(runs[1], "normal.", "XYZ")))
+    mask = f32(0.5 * (runs[0]["A"] + runs[1]["A"]))
+    sh_images = {o: f32(0.5 * (rgb(runs[0], f"sh{o}.") + rgb(runs[1], f"sh{o}.")))
+                 for o in orders}
+    scene_name = str(scene) if str(scene) in BUILTIN_SCENES else None
+    metadata = {
+        "quantity": QUANTITY,
+        "scene": {"name": scene_name or path.stem, "builtin": scene_name is not None,
+                  "path": str(path)},
+        "envmap": envmap.describe(),
+        "spp": spp,
+        "resolution": [width, height],
+        "seed": seed,
+        "seeds": [[mitsuba_seed(seed, run, p) for p in range(len(passes))] for run in (0, 1)],
+        "passes_spp": passes,
+        "orders": orders,
+        "sh": None if sh is None else {
+            "order": sh.order, "quantity": sh.quantity,
+            "world_to_basis": np.asarray(sh.world_to_basis).tolist(),
+            "provenance": sh.provenance},
+        "integrator": INTEGRATOR_NAME,
+        "pixel_filter": "box",
+        "variant": variant,
+        "render_seconds": round(seconds, 4),
+        "shref_version": __version__,
+        "mitsuba_version": __import__("mitsuba").__version__,
+        "channels": {
+            "shadowed": "2 independent renders (seeds), E_shadowed/pi, occlusion included",
+            "unshadowed": "same samples, no visibility test: E(n)/pi at the shading normal",
+            "normal": "shading normal, camera side, world frame, coverage-weighted mean",
+            "mask": "coverage: fraction of samples whose camera ray hits a surface",
+            "sh": "order-L SH reconstruction of E/pi at each sample's shading normal",
+            "variance": "per-render variance of the pixel mean, (m2 - m1^2)/(spp - 1)",
+        },
+    }
+    result = ReferenceRender(
+        shadowed=shadowed, unshadowed=unshadowed, normal=normal, mask=mask, sh=sh_images,
+        metadata=metadata,
+        shadowed_variance=f32([variance(ch, "shadowed") for ch in runs]),
+        unshadowed_variance=f32([variance(ch, "unshadowed") for ch in runs]))
+    if cache:
+        store.put(key, result)
+    return result

@@ -1,0 +1,206 @@
+"""Scenes for reference renders: the built-ins and the rules applied to a user's scene.
+
+Built-in scenes (:data:`BUILTIN_SCENES`) are Mitsuba XML files shipped *inside the package*
+(``shref/reference/scenes/``, declared as package data, so an installed shref finds them;
+the repository's top-level ``scenes/`` is a symbolic link to that folder).
+
+Any scene, built-in or the user's, is prepared by :func:`prepare_scene_xml` before loading:
+
+* every ``<bsdf>`` element (outermost level, at any depth, keeping its ``id``/``name`` so
+  references still resolve) becomes a **white two-sided diffuse** BSDF (reflectance 1);
+  a shape without a BSDF gets one (Mitsuba's default is reflectance 0.5);
+* every ``<emitter>`` (environment, point, area lights on shapes) and ``<integrator>`` is
+  removed; the chosen environment map becomes the only emitter;
+* the first sensor's film becomes an RGBA ``hdrfilm`` (float32) with the ``box`` pixel
+  filter and the requested resolution (or the film's own width/height); its sampler
+  becomes ``independent``; other sensors are dropped;
+* ``<include>`` is refused (the included file could not be rewritten).
+
+The rewritten XML is loaded with ``mi.load_string`` with the scene's folder on Mitsuba's
+file resolver, so relative mesh paths resolve as with ``mi.load_file``. Its shapes and
+sensor are then put into a new scene with the environment emitter (``mi.load_dict``).
+"""
+
+from __future__ import annotations
+
+import copy
+import xml.etree.ElementTree as ET
+from os import PathLike
+from pathlib import Path
+
+from ..errors import ShrefInputError
+
+__all__ = [
+    "SCENE_DIR",
+    "BUILTIN_SCENES",
+    "resolve_scene",
+    "prepare_scene_xml",
+    "referenced_files",
+    "load_scene",
+]
+
+#: Folder of the built-in scene files (inside the package).
+SCENE_DIR = Path(__file__).resolve().parent / "scenes"
+
+#: Built-in scene name -> what it isolates.
+BUILTIN_SCENES = {
+    "sphere": "one analytic sphere: convex, no occlusion (SH truncation error alone)",
+    "occlusion": "analytic shapes with concavities on a ground plane (occlusion, contact)",
+    "torus": "finely tessellated torus with exact normals (all curvature signs, self-occlusion)",
+}
+
+_WHITE = '<bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" value="1"/></bsdf></bsdf>'
+_NO_BSDF_SHAPES = {"shapegroup", "instance"}
+
+
+def resolve_scene(scene: str | PathLike) -> Path:
+    """A built-in name (``"sphere"``) or a path -> the scene file; ShrefInputError if missing."""
+    text = str(scene)
+    if text in BUILTIN_SCENES:
+        return SCENE_DIR / f"{text}.xml"
+    path = Path(text)
+    if not path.is_file():
+        names = ", ".join(BUILTIN_SCENES)
+        raise ShrefInputError(
+            f"no such scene file (built-in scenes: {names})" if not path.exists()
+            else "is not a file; pass a Mitsuba XML scene", path)
+    return path
+
+
+def _white(attrib: dict) -> ET.Element:
+    el = ET.fromstring(_WHITE)
+    for key in ("id", "name"):
+        if key in attrib:
+            el.set(key, attrib[key])
+    return el
+
+
+def _set_child(parent: ET.Element, tag: str, name: str, value: str) -> None:
+    for child in list(parent):
+        if child.get("name") == name:
+            parent.remove(child)
+    ET.SubElement(parent, tag, {"name": name, "value": value})
+
+
+def prepare_scene_xml(text: str, *, resolution: tuple[int, int] | None, path=None) -> str:
+    """Apply shref's scene rules (module docstring) to Mitsuba XML ``text``."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ShrefInputError(f"not valid XML: {exc}", path) from None
+    if root.tag != "scene":
+        raise ShrefInputError(f"top-level element is <{root.tag}>, expected <scene>", path)
+    if root.find(".//include") is not None:
+        raise ShrefInputError("<include> is not supported; inline the included file", path)
+
+    bsdf_ids = {el.get("id") for el in root.iter("bsdf") if el.get("id")}
+
+    def rewrite(parent: ET.Element) -> None:
+        for i, child in enumerate(list(parent)):
+            if child.tag == "bsdf":
+                parent.remove(child)
+                parent.insert(i, _white(child.attrib))
+            elif child.tag in ("emitter", "integrator"):
+                parent.remove(child)
+            else:
+                rewrite(child)
+
+    rewrite(root)
+    for shape in root.iter("shape"):
+        if shape.get("type") in _NO_BSDF_SHAPES:
+            continue
+        has = shape.find("bsdf") is not None or any(
+            ref.get("id") in bsdf_ids for ref in shape.findall("ref"))
+        if not has:
+            shape.append(_white({}))
+
+    sensors = root.findall("sensor")
+    if not sensors:
+        raise ShrefInputError("the scene has no <sensor> (camera)", path)
+    for extra in sensors[1:]:
+        root.remove(extra)
+    sensor = sensors[0]
+    film = sensor.find("film")
+    if film is None:
+        film = ET.SubElement(sensor, "film", {"type": "hdrfilm"})
+    old = copy.deepcopy(film)
+    film.clear()
+    film.set("type", "hdrfilm")
+    for child in old:
+        if child.get("name") in ("width", "height"):
+            film.append(child)
+    if resolution is not None:
+        _set_child(film, "integer", "width", str(int(resolution[0])))
+        _set_child(film, "integer", "height", str(int(resolution[1])))
+    ET.SubElement(film, "string", {"name": "pixel_format", "value": "rgba"})
+    ET.SubElement(film, "string", {"name": "component_format", "value": "float32"})
+    ET.SubElement(film, "rfilter", {"type": "box"})
+    for sampler in sensor.findall("sampler"):
+        sensor.remove(sampler)
+    ET.SubElement(sensor, "sampler", {"type": "independent"})
+    return ET.tostring(root, encoding="unicode")
+
+
+def referenced_files(path: str | PathLike) -> list[Path]:
+    """Files a scene XML names (``<string name="filename">``), resolved beside the scene."""
+    path = Path(path)
+    try:
+        root = ET.fromstring(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ET.ParseError):
+        return []
+    out = []
+    for el in root.iter("string"):
+        if el.get("name") == "filename" and el.get("value") and "$" not in el.get("value"):
+            out.append((path.parent / el.get("value")).resolve())
+    return sorted(set(out))
+
+
+def load_scene(scene: str | PathLike, envmap, *, resolution: tuple[int, int] | None = None):
+    """Load ``scene`` under shref's rules with ``envmap`` as its only emitter.
+
+    Parameters
+    ----------
+    scene
+        A built-in name (see :data:`BUILTIN_SCENES`) or a Mitsuba XML file.
+    envmap
+        An :class:`~shref.envmap.base.EnvMap`; Mitsuba renders ``envmap.to_mitsuba()``.
+    resolution
+        (width, height), or None for the film's own.
+
+    Returns
+    -------
+    mitsuba.Scene
+        The scene (active variant).
+
+    Raises
+    ------
+    ShrefInputError
+        The file is missing, not XML, fails to load in Mitsuba, or has no shape.
+    """
+    import mitsuba as mi
+
+    path = resolve_scene(scene)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ShrefInputError(f"cannot read scene: {exc}", path) from None
+    xml = prepare_scene_xml(text, resolution=resolution, path=path)
+    resolver = mi.Thread.thread().file_resolver()
+    saved = mi.FileResolver(resolver)
+    resolver.prepend(str(path.resolve().parent))
+    try:
+        loaded = mi.load_string(xml)
+    except Exception as exc:  # Mitsuba raises RuntimeError/ValueError with its parser message
+        msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        raise ShrefInputError(f"Mitsuba cannot load the scene: {msg}", path) from None
+    finally:
+        resolver.clear()
+        for i in range(len(saved)):
+            resolver.append(saved[i])
+    shapes = loaded.shapes()
+    if not shapes:
+        raise ShrefInputError("the scene has no shapes: nothing to render", path)
+    scene_dict = {"type": "scene", "sensor": loaded.sensors()[0], "emitter": envmap.to_mitsuba()}
+    for i, shape in enumerate(shapes):
+        scene_dict[f"shape_{i}"] = shape
+    return mi.load_dict(scene_dict)
