@@ -52,16 +52,39 @@ def test_constant_map_renders_one_within_noise(constant_render):
 
 
 def test_band_limited_map_is_exact_from_order_2(tmp_path, llvm_variant):
-    """Through build_report: orders 0, 1 are resolved errors, orders >= 2 are noise."""
+    """Through build_report: orders 0, 1 have their closed-form error, orders >= 2 are noise.
+
+    L = a + b·ω + ωᵀCω has E/π = (a + tr C/3) + (2/3) b·n + (1/4)(nᵀCn - tr C/3) band by
+    band (Â_0/π = 1, Â_1/π = 2/3, Â_2/π = 1/4), so the truncation error of order 1 is the
+    band-2 term and that of order 0 adds the band-1 term: exact relative RMSEs at the
+    rendered normals, to compare with the noise-corrected estimate within its own SE.
+    """
     from shref.report import build_report, validate_metrics
 
-    rep = build_report("sphere", polynomial_map(), orders=[0, 1, 2, 3], spp=64,
-                       resolution=(48, 48), output_dir=tmp_path / "poly", progress=False)
+    env = polynomial_map()
+    rep = build_report("sphere", env, orders=[0, 1, 2, 3], spp=64, resolution=(48, 48),
+                       output_dir=tmp_path / "poly", progress=False)
     validate_metrics(rep.metrics)
+    from shref.envmap.imageio import read_image
+
+    normal = read_image(rep.files["exr/normal"]).pixels.astype(np.float64)
+    cover = read_image(rep.files["exr/coverage"]).pixels[..., 0]
+    n = normal[metrics.covered(cover)]
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    a, b, c = (np.asarray(env.parameters[k]) for k in ("a", "b", "c"))
+    tr = np.trace(c)  # per channel
+    band1 = (2.0 / 3.0) * n @ b
+    band2 = 0.25 * (np.einsum("ni,ijc,nj->nc", n, c, n) - tr / 3.0)
+    mu = a + tr / 3.0 + band1 + band2
+    exact = {"0": band1 + band2, "1": band2}
     per = rep.metrics["per_order"]
-    for L in ("0", "1"):
+    for L, e in exact.items():
         nc = per[L]["unshadowed"]["noise_corrected"]
-        assert nc["status"] == "resolved" and nc["relative_rmse_lower_bound"] > 0.01, L
+        expected = float((e**2).mean() / (mu**2).mean())
+        assert nc["status"] == "resolved", L
+        # 4 SE: a fixed seed; the estimator is unbiased (tests/report/test_metrics.py)
+        assert abs(nc["relative_mse"] - expected) < 4 * nc["relative_mse_standard_error"], L
+        assert math.sqrt(expected) > rep.metrics["recommendation"]["tolerance"], L
     for L in ("2", "3"):
         # the bilinear lat-long Mitsuba renders is not exactly band-limited, but its
         # projection is exact, so what remains (< 1e-4) is far below this render's noise
