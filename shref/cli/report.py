@@ -73,6 +73,8 @@ def add_parser(sub) -> None:
     p.add_argument("-o", "--output", default=None,
                    help="report directory (default: reports/SCENE-ENVMAP/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--no-cache", action="store_true",
+                   help="render afresh even if the render cache holds this reference")
     add_envmap_options(p)
     p.set_defaults(handler=run)
 
@@ -92,7 +94,8 @@ def run(args) -> int:
     output = args.output or str(Path("reports") / _slug(f"{scene_name}-{env.name}"))
     report = build_report(args.scene, env, orders=orders, spp=args.spp, resolution=resolution,
                           window=args.window, output_dir=output,
-                          progress=not args.no_progress, tolerance=tolerance, seed=args.seed)
+                          progress=not args.no_progress, tolerance=tolerance, seed=args.seed,
+                          cache=not args.no_cache)
     print(f"report: {report.files['html']}")
     print(f"        {report.files['markdown']}, {report.files['metrics']}")
     print()

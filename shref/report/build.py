@@ -99,7 +99,7 @@ def _progress(enabled: bool, total: int):
 
 def build_report(scene, envmap, *, orders, spp: int, resolution, window=None, output_dir,
                  progress: bool = True, tolerance: float = M.DEFAULT_TOLERANCE,
-                 seed: int = 0) -> Report:
+                 seed: int = 0, cache: bool = True) -> Report:
     """Project ``envmap``, render ``scene`` under it, and write the accuracy report.
 
     Parameters
@@ -126,6 +126,8 @@ def build_report(scene, envmap, *, orders, spp: int, resolution, window=None, ou
     tolerance, seed
         Tolerance of the recommendation (:func:`~shref.report.metrics.recommend_order`)
         and the first reference seed.
+    cache
+        Reuse a stored reference render with the same inputs (:mod:`shref.reference.cache`).
 
     Returns
     -------
@@ -158,7 +160,8 @@ def build_report(scene, envmap, *, orders, spp: int, resolution, window=None, ou
         from ..reference.render import render_reference
 
         render = render_reference(scene, envmap, sh, orders=orders, spp=int(spp),
-                                  resolution=(w, h), seed=seed, progress=progress)
+                                  resolution=(w, h), seed=seed, cache=cache,
+                                  progress=progress)
         bar.update()
     t2 = time.perf_counter()
     timing = {"project_s": t1 - t0, "render_s": t2 - t1}

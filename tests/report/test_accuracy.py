@@ -63,7 +63,7 @@ def test_band_limited_map_is_exact_from_order_2(tmp_path, llvm_variant):
 
     env = polynomial_map()
     rep = build_report("sphere", env, orders=[0, 1, 2, 3], spp=64, resolution=(48, 48),
-                       output_dir=tmp_path / "poly", progress=False)
+                       output_dir=tmp_path / "poly", progress=False, cache=False)
     validate_metrics(rep.metrics)
     from shref.envmap.imageio import read_image
 
