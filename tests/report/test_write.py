@@ -18,6 +18,8 @@ from shref.report import load_schema, validate_metrics, write_report
 
 from .synthetic import synthetic_render
 
+pytestmark = pytest.mark.slow  # the module fixture writes a whole report (~5-7 s)
+
 ORDERS = [0, 1, 2, 3]
 
 
