@@ -5,7 +5,7 @@ from __future__ import annotations
 import base64
 import html
 
-from .markdown import METRIC_COLUMNS, metrics_rows, summarise
+from .markdown import METRIC_COLUMNS, metrics_rows, no_order_reason, summarise
 
 __all__ = ["render_html"]
 
@@ -51,7 +51,7 @@ def render_html(doc: dict, images: dict) -> str:
     for row in metrics_rows(doc):
         cls = ' class="rec"' if rec["order"] is not None and row[0] == str(rec["order"]) else ""
         body_rows.append(f"<tr{cls}>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
-    rec_text = ("none within tolerance (render with more spp or accept a larger tolerance)"
+    rec_text = (f"none within tolerance ({no_order_reason(doc)})"
                 if rec["order"] is None else f"order {rec['order']}")
     parts = [
         "<!DOCTYPE html>",

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-__all__ = ["format_corrected", "summarise", "metrics_rows", "METRIC_COLUMNS", "render_markdown"]
+__all__ = ["format_corrected", "summarise", "no_order_reason", "metrics_rows", "METRIC_COLUMNS",
+           "render_markdown"]
 
 #: (column title, function of one order's entry) for the metrics table of both formats.
 METRIC_COLUMNS = (
@@ -37,6 +38,18 @@ def metrics_rows(doc: dict) -> list[list[str]]:
             for L in doc["orders"]]
 
 
+def no_order_reason(doc: dict) -> str:
+    """Why no order qualifies: truncation above tolerance at the top order, or noise."""
+    rec = doc["recommendation"]
+    top = doc["orders"][-1]
+    nc = doc["per_order"][str(top)][rec["reference"]]["noise_corrected"]
+    if nc["relative_rmse_lower_bound"] > rec["tolerance"]:
+        return (f"order {top} still errs by more than the tolerance: evaluate higher orders, "
+                "use a window against ringing, or accept a larger tolerance")
+    return ("the reference is too noisy to show that the error is within the tolerance: "
+            "render with more spp or a larger resolution")
+
+
 def summarise(doc: dict) -> str:
     """One paragraph: what was compared, the recommendation, the noise floor, the cost."""
     rec = doc["recommendation"]
@@ -46,7 +59,7 @@ def summarise(doc: dict) -> str:
     if rec["order"] is None:
         verdict = (f"no order in {doc['orders'][0]}-{top} reaches the tolerance "
                    f"(relative RMSE <= {_pct(rec['tolerance'])}, upper confidence bound); "
-                   f"order {top} gives {format_corrected(top_nc)}")
+                   f"order {top} gives {format_corrected(top_nc)}; {no_order_reason(doc)}")
     else:
         nc = doc["per_order"][str(rec["order"])]["unshadowed"]["noise_corrected"]
         verdict = (f"order {rec['order']} is the smallest within the tolerance "
