@@ -120,3 +120,16 @@ def test_html_renders_in_headless_chromium(written, tmp_path):
     assert f"images={n_images} bad=0" in probes[0]
     assert [ln for ln in console if "SHREF_PROBE" not in ln] == []
     assert "Recommended order" in proc.stdout
+
+
+def test_summary_explains_a_missing_recommendation(written):
+    import copy
+
+    from shref.report.markdown import summarise
+
+    doc = copy.deepcopy(written[0].metrics)
+    doc["recommendation"]["order"] = None
+    doc["recommendation"]["tolerance"] = 1e-9  # order 3 is exact: only noise stands in the way
+    assert "too noisy" in summarise(doc)
+    doc["orders"] = [0]  # order 0 errs by ~17 %, resolved: truncation is the reason
+    assert "order 0 still errs by more than the tolerance" in summarise(doc)
