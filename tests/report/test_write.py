@@ -133,3 +133,23 @@ def test_summary_explains_a_missing_recommendation(written):
     assert "too noisy" in summarise(doc)
     doc["orders"] = [0]  # order 0 errs by ~17 %, resolved: truncation is the reason
     assert "order 0 still errs by more than the tolerance" in summarise(doc)
+
+
+def test_failure_while_writing_leaves_nothing_half_written(written, tmp_path, monkeypatch):
+    """An error after files were staged (here: schema validation) keeps the old report."""
+    import shref.report.build as build
+
+    rep, render, sh, env = written
+    out = tmp_path / "r"
+    shutil.copytree(rep.output_dir, out)
+    stamp = (out / "metrics.json").read_bytes()
+
+    def fail(doc):
+        raise jsonschema.ValidationError("simulated")
+
+    monkeypatch.setattr(build, "validate_metrics", fail)
+    with pytest.raises(jsonschema.ValidationError):
+        write_report(render, sh, env, scene="sphere", orders=ORDERS, spp=16, window=None,
+                     output_dir=out, timing={"project_s": 0.0, "render_s": 0.0})
+    assert (out / "metrics.json").read_bytes() == stamp
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]
