@@ -37,7 +37,7 @@ from ..errors import ShrefInputError
 from . import metrics as M
 
 __all__ = ["Report", "build_report", "write_report", "load_schema", "validate_metrics",
-           "METRICS_FORMAT"]
+           "sh_images_at_normals", "METRICS_FORMAT"]
 
 METRICS_FORMAT = "shref.metrics/1"
 
@@ -117,8 +117,9 @@ def build_report(scene, envmap, *, orders, spp: int, resolution, window=None, ou
     resolution
         ``(width, height)`` in pixels.
     window
-        Optional window against ringing, applied to the coefficients (see
-        :func:`shref.project`).
+        Optional window against ringing (see :func:`shref.project`): order L is then
+        ``project(..., L, window=window)``, evaluated at the rendered pixel normals
+        (:func:`sh_images_at_normals`), since a window depends on its order.
     output_dir
         Report directory; replaced whole on success, untouched on failure.
     progress
@@ -151,23 +152,52 @@ def build_report(scene, envmap, *, orders, spp: int, resolution, window=None, ou
         bar.set_description("projecting")
         latlong = envmap.to_latlong()
         try:
-            sh = project(latlong, orders[-1], window=window)
+            by_order = {L: project(latlong, L, window=window) for L in orders} if window \
+                else {}
         except ImportError as exc:
             raise ShrefInputError(f"window {window!r} is not available: {exc}") from None
+        sh = by_order[orders[-1]] if window else project(latlong, orders[-1])
         bar.update()
         t1 = time.perf_counter()
         bar.set_description("rendering")
         from ..reference.render import render_reference
 
-        render = render_reference(scene, envmap, sh, orders=orders, spp=int(spp),
+        # A window depends on the order it is designed for, so windowed order L is not a
+        # truncation of windowed order max(orders): those images are evaluated here, at
+        # the rendered normals, and the renderer draws no SH channels.
+        render = render_reference(scene, envmap, None if window else sh,
+                                  orders=[] if window else orders, spp=int(spp),
                                   resolution=(w, h), seed=seed, cache=cache,
                                   progress=progress)
+        if window:
+            render = dataclasses.replace(render, sh=sh_images_at_normals(by_order, render))
         bar.update()
     t2 = time.perf_counter()
     timing = {"project_s": t1 - t0, "render_s": t2 - t1}
     return write_report(render, sh, envmap, scene=scene, orders=orders, spp=int(spp),
                         window=window, output_dir=output_dir, timing=timing,
                         tolerance=tolerance, started=t0)
+
+
+def sh_images_at_normals(by_order: dict, render) -> dict:
+    """E/π images of each order's coefficients at the render's pixel normals.
+
+    The pixel normal is the renderer's coverage-weighted mean shading normal, normalised;
+    the SH channel the renderer draws averages E/π over the samples' normals instead, which
+    differs by the second order of the normals' spread inside a pixel. Uncovered pixels
+    are 0 and partly covered ones are scaled by coverage, as the renderer's channels are.
+    """
+    normal = np.asarray(render.normal, np.float64)
+    mask = np.asarray(render.mask, np.float64)
+    hit = mask > 0
+    n = normal[hit]
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+    out = {}
+    for L, coeffs in by_order.items():
+        img = np.zeros(normal.shape, np.float32)
+        img[hit] = coeffs.irradiance(n, divide_by_pi=True) * mask[hit][:, None]
+        out[L] = img
+    return out
 
 
 def _umask() -> int:

@@ -144,3 +144,56 @@ def test_small_sun_terminator_error_and_ringing(constant_render, llvm_variant):
     assert np.all(np.diff(errs) < 0), errs
     rmse = [got[L]["noise_corrected"]["relative_rmse"] for L in (2, 4, 6, 8)]
     assert np.all(np.diff(rmse) < 0), rmse
+
+
+def test_sh_at_pixel_normals_matches_the_rendered_sh_channel(constant_render, llvm_variant):
+    """numpy SH at the pixel normals (the windowed path) agrees with the renderer's
+    Dr.Jit SH channel: two implementations of the basis, float32 vs float64."""
+    from shref.report.build import sh_images_at_normals
+
+    env = polynomial_map()
+    sh = shref.project(env.to_latlong(), 4)
+    r = _render(env, [1, 4], spp=4, n=32)
+    cpu = sh_images_at_normals({L: sh.truncated(L) for L in (1, 4)}, r)
+    sel = metrics.covered(r.mask)
+    for L in (1, 4):
+        # the channel averages E/π over each sample's normal, this evaluates it at the
+        # mean normal: they differ by the normals' second moment inside a pixel (a pixel
+        # spans ~0.1 rad of normal on this 32-pixel image: ~1e-3 of E's curvature;
+        # measured 1.3e-3 at most), so 2e-3 relative
+        np.testing.assert_allclose(cpu[L][sel], r.sh[L][sel], rtol=2e-3)
+
+
+def test_windowed_report_uses_each_orders_own_window(tmp_path, monkeypatch, llvm_variant):
+    """With a window, order L is project(L, window) evaluated at the normals, not a
+    truncation of the top order. A stand-in window module scales band l by 1/(1 + l/L)."""
+    import sys
+    import types
+
+    from shref.report import build_report
+    from shref.sh.coefficients import SHCoefficients
+
+    def apply_window(sh, window):
+        L = sh.order
+        bands = np.repeat(np.arange(L + 1), 2 * np.arange(L + 1) + 1)
+        return SHCoefficients(sh.coefficients / (1.0 + bands / max(L, 1))[:, None],
+                              sh.quantity, sh.world_to_basis, None, sh.provenance)
+
+    fake = types.ModuleType("shref.sh.windows")
+    fake.apply_window = apply_window
+    monkeypatch.setitem(sys.modules, "shref.sh.windows", fake)
+    env = polynomial_map()
+    rep = build_report("sphere", env, orders=[1, 2], spp=4, resolution=(24, 24),
+                       window="test", output_dir=tmp_path / "w", progress=False, cache=False)
+    from shref.envmap.imageio import read_image
+
+    normal = read_image(rep.files["exr/normal"]).pixels.astype(np.float64)
+    cover = read_image(rep.files["exr/coverage"]).pixels[..., 0]
+    sel = metrics.covered(cover)
+    n = normal[sel] / np.linalg.norm(normal[sel], axis=1, keepdims=True)
+    for L in (1, 2):
+        want = apply_window(shref.project(env.to_latlong(), L), "test").irradiance(
+            n, divide_by_pi=True)
+        got = read_image(rep.files[f"exr/sh_L{L}"]).pixels[sel]
+        np.testing.assert_allclose(got, want, rtol=1e-6)  # float32 storage
+    assert rep.metrics["projection"]["window"] == "test"
