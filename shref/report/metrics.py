@@ -27,6 +27,10 @@ one value per pixel before the spread is taken). An order whose ``Q`` is not sig
 above zero (``Q < z · SE(Q)``, one-sided, ``z`` = :data:`Z_SCORE`) is reported as
 *below the noise floor*, with the upper confidence bound ``sqrt((max(Q, 0) + z SE) / D)``
 as the statement that can be made about it.
+
+The renderer's SH channel shares camera rays with ``a`` and ``b``; the correlation this
+adds through the sample positions inside a pixel is of the order of E's variation across
+one pixel, squared, over spp: negligible next to the sampling noise.
 """
 
 from __future__ import annotations
