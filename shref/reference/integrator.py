@@ -100,7 +100,7 @@ def _define_class():
 
         def __init__(self, props):
             super().__init__(props)
-            text = props.get("orders", "") if props.has_property("orders") else ""
+            text = props.get("orders", "") if "orders" in props else ""
             self.orders = sorted({int(t) for t in str(text).split(",") if t.strip()})
             self.max_order = max(self.orders) if self.orders else -1
             self._packed = None

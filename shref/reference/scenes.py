@@ -49,7 +49,8 @@ BUILTIN_SCENES = {
     "torus": "finely tessellated torus with exact normals (all curvature signs, self-occlusion)",
 }
 
-_WHITE = '<bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" value="1"/></bsdf></bsdf>'
+_WHITE = ('<bsdf type="twosided"><bsdf type="diffuse">'
+          '<rgb name="reflectance" value="1"/></bsdf></bsdf>')
 _NO_BSDF_SHAPES = {"shapegroup", "instance"}
 
 
@@ -185,7 +186,7 @@ def load_scene(scene: str | PathLike, envmap, *, resolution: tuple[int, int] | N
     except (OSError, UnicodeDecodeError) as exc:
         raise ShrefInputError(f"cannot read scene: {exc}", path) from None
     xml = prepare_scene_xml(text, resolution=resolution, path=path)
-    resolver = mi.Thread.thread().file_resolver()
+    resolver = mi.file_resolver()
     saved = mi.FileResolver(resolver)
     resolver.prepend(str(path.resolve().parent))
     try:

@@ -1,0 +1,184 @@
+"""The shref_reference integrator against Mitsuba's `direct`, brute force and closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import shref
+from shref.envmap import load_envmap
+from shref.reference import load_scene, make_integrator, render_reference
+from shref.reference.integrator import channel_layout
+from shref.sh.coefficients import SHCoefficients
+
+from ._helpers import brute_force_exitant, scene_variant, sun_map
+
+pytestmark = pytest.mark.usefixtures("llvm_variant")
+
+
+def _render_once(scene, envmap, sh, orders, spp, seed, resolution):
+    """One Mitsuba render with shref_reference: dict channel -> (H, W) array."""
+    import mitsuba as mi
+
+    mi_scene = load_scene(scene, envmap, resolution=resolution)
+    image = np.array(mi.render(mi_scene, integrator=make_integrator(orders, sh), spp=spp,
+                               seed=seed))
+    names = ["R", "G", "B", "A"] + channel_layout(orders)
+    assert image.shape[-1] == len(names)
+    return {n: image[..., i] for i, n in enumerate(names)}, mi_scene
+
+
+def _rgb(ch, prefix, labels="RGB"):
+    return np.stack([ch[prefix + c] for c in labels], axis=-1)
+
+
+def test_constant_map_sphere_is_one():
+    """L = 1 everywhere: E/π = 1 at every normal, so the sphere renders 1 within noise."""
+    env = load_envmap("builtin:constant")
+    sh = shref.project(env, 2)
+    r = render_reference("sphere", env, sh, orders=[0, 2], spp=16, resolution=(48, 48),
+                         cache=False, progress=False)
+    full = r.mask == 1
+    assert full.sum() > 500
+    # Unshadowed and shadowed agree exactly on a convex shape (no visibility test fails).
+    np.testing.assert_array_equal(r.shadowed, r.unshadowed)
+    # Premultiplied: a pixel is coverage x 1. Each pixel's noise from its own variance
+    # estimate (spp - 1 degrees of freedom, so Student's t): threshold at a family-wise
+    # false-alarm rate of 1e-3 over all pixels and channels.
+    from scipy.stats import t as student_t
+
+    sigma = np.sqrt(r.shadowed_variance[:, full]) + 1e-7
+    z = (r.shadowed[:, full] - 1.0) / sigma
+    limit = student_t.ppf(1.0 - 1e-3 / (2 * z.size), df=16 - 1)
+    assert np.all(np.abs(z) < limit), (np.abs(z).max(), limit)
+    # Whole-image mean: standard error from the per-pixel variances, 4 sigma.
+    mean = r.shadowed[:, full].mean()
+    se = np.sqrt(r.shadowed_variance[:, full].sum()) / r.shadowed[:, full].size
+    assert abs(mean - 1.0) < 4.0 * se, (mean, se)
+    # Partially covered pixels: shadowed / coverage is 1 too (coverage premultiplication).
+    part = (r.mask > 0.2) & (r.mask < 1)
+    ratio = r.shadowed.mean(0)[part].mean() / r.mask[part].mean()
+    assert abs(ratio - 1.0) < 0.05  # ~100 edge pixels at rel. sd ~0.25/4 each: 5% is > 8 se
+    # SH of a constant map: exactly 1 (float32) at every covered sample.
+    for order in (0, 2):
+        np.testing.assert_allclose(r.sh[order][full], 1.0, rtol=2e-6)
+
+
+def test_shadowed_equals_direct_same_seed():
+    """Same seed, same sample stream: our shadowed channel is Mitsuba's `direct` image."""
+    import mitsuba as mi
+
+    env = sun_map()
+    ch, scene = _render_once("occlusion", env, None, [], spp=4, seed=7, resolution=(40, 30))
+    direct = mi.load_dict({"type": "direct", "hide_emitters": True})
+    ref = np.array(mi.render(scene, integrator=direct, spp=4, seed=7))
+    ours = _rgb(ch, "")
+    assert np.any(ours > 0) and np.any(ours != _rgb(ch, "unshadowed."))  # shadows present
+    # float32 round-off of identical arithmetic (measured 0 difference on llvm_ad_rgb).
+    np.testing.assert_allclose(ours, ref[..., :3], rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(ch["A"], ref[..., 3])
+
+
+def test_shadowed_matches_direct_independent_seeds():
+    """Different seeds: shadowed vs `direct` agree within the per-pixel noise estimates."""
+    import mitsuba as mi
+
+    env = sun_map()
+    spp = 32
+    ch, scene = _render_once("occlusion", env, None, [], spp=spp, seed=1, resolution=(40, 30))
+    direct = mi.load_dict({"type": "direct", "hide_emitters": True})
+    ref = np.array(mi.render(scene, integrator=direct, spp=spp, seed=12345))[..., :3]
+    ours = _rgb(ch, "")
+    var = np.maximum(_rgb(ch, "shadowed_m2.") - ours**2, 0) / (spp - 1)
+    # `direct` is the same estimator: its variance is estimated by ours, hence 2 var.
+    sd = np.sqrt(2.0 * var) + 1e-6
+    z = (ours - ref) / sd
+    # Per pixel: the heavy-tailed sun makes a few |z| > 4 likely; allow 1 % of pixels.
+    assert np.mean(np.abs(z) > 4.0) < 0.01
+    # Image mean: standard error sqrt(sum 2 var)/N, 4 sigma.
+    se = np.sqrt((2.0 * var).sum()) / ours.size
+    assert abs((ours - ref).mean()) < 4.0 * se, ((ours - ref).mean(), se)
+
+
+def test_brute_force_rule():
+    """The quadrature used below reproduces the polynomial map's closed-form E/π."""
+    env = load_envmap("builtin:polynomial")
+    normals = np.array([[0, 1, 0], [0.6, 0, 0.8], [-0.3, -0.5, 0.81]], dtype=float)
+    p = env.parameters
+    a, b, c = np.array(p["a"]), np.array(p["b"]), np.array(p["c"])
+    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    exact = (np.pi * a + (2 * np.pi / 3) * n @ b
+             + (np.pi / 4) * (np.einsum("iic->c", c) + np.einsum("ni,ijc,nj->nc", n, c, n)))
+    # Gauss-Legendre is exact for this smooth integrand up to float64 round-off.
+    np.testing.assert_allclose(brute_force_exitant(env, n), exact / np.pi, rtol=1e-10)
+
+
+@pytest.mark.parametrize("view", [(0.05, 1.0, 0.1), (0.6, 0.5, -0.62), (-0.7, -0.2, 0.68)])
+def test_unshadowed_matches_brute_force(tmp_path, view):
+    """Unshadowed E/π equals a fine quadrature of the map at each pixel's normal.
+
+    A 3-degree camera looks straight at the sphere point with normal ``view`` (the sun,
+    the zenith, a side lit through the sky): the normals inside one pixel then span
+    ~0.004 rad, so the pixel footprint changes E by ~1e-5 relative, far below the noise,
+    and the comparison tests the estimator alone.
+    """
+    env = sun_map()
+    v = np.array(view) / np.linalg.norm(view)
+    scene = scene_variant("sphere", tmp_path, fov=3, origin=", ".join(map(str, 4 * v)),
+                          target=", ".join(map(str, v)), width=6, height=6)
+    spp = 4096
+    r = render_reference(scene, env, None, orders=[], spp=spp, cache=False, progress=False)
+    assert np.all(r.mask == 1)
+    n = r.normal.reshape(-1, 3).astype(np.float64)
+    assert np.all(n @ v > 0.99)
+    expected = brute_force_exitant(env, n, mu_nodes=128, phi_nodes=256)
+    measured = r.unshadowed.mean(0).reshape(-1, 3)
+    sd = np.sqrt(r.unshadowed_variance.sum(0)).reshape(-1, 3) / 2.0  # sd of the 2-run mean
+    z = (measured - expected) / sd
+    # Per pixel: 4.5 sd (108 values, variance estimates with 8190 dof: false alarm ~1e-3).
+    assert np.all(np.abs(z) < 4.5), np.abs(z).max()
+    # Mean over pixels: a bias of 0.5 sd per pixel would show as 0.5 sqrt(108) = 5 sigma.
+    assert abs(z.mean()) < 4.0 / np.sqrt(z.size), z.mean()
+
+
+def test_sh_channel_equals_irradiance_at_normals():
+    """1 spp: each pixel is one sample, so SH channel = sh.irradiance(n)/π exactly (f32)."""
+    env = sun_map()
+    rot = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # a frame change
+    base = shref.project(env, 6)
+    sh = SHCoefficients(base.coefficients, world_to_basis=rot)
+    orders = [1, 2, 6]
+    ch, _ = _render_once("torus", env, sh, orders, spp=1, seed=0, resolution=(48, 36))
+    hit = ch["A"] == 1
+    assert hit.sum() > 300
+    n = _rgb(ch, "normal.", "XYZ")[hit].astype(np.float64)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-5)
+    for order in orders:
+        expected = sh.truncated(order).irradiance(n, divide_by_pi=True)
+        got = _rgb(ch, f"sh{order}.")[hit]
+        # float32 basis recurrence and normals: errors ~1e-6 of the map's mean E/π.
+        np.testing.assert_allclose(got, expected, atol=2e-5 * np.abs(expected).max())
+    assert np.all(_rgb(ch, "sh6.")[~hit] == 0)
+
+
+def test_sh_coefficients_do_not_recompile():
+    """A new map re-uses the compiled kernels: coefficients are kernel parameters."""
+    import drjit as dr
+    import mitsuba as mi
+
+    env = sun_map()
+    scene = load_scene("sphere", env, resolution=(16, 16))
+    integ = make_integrator([2], shref.project(env, 2))
+
+    def kernel_hashes():
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+            dr.kernel_history()  # clears the history
+            mi.render(scene, integrator=integ, spp=1)
+            return sorted(str(k["hash"]) for k in dr.kernel_history()
+                          if k.get("type") == dr.KernelType.JIT)
+
+    mi.render(scene, integrator=integ, spp=1)  # one-off set-up kernels
+    first = kernel_hashes()
+    integ.set_sh(shref.project(load_envmap("builtin:polynomial"), 2))
+    second = kernel_hashes()
+    assert first and first == second
