@@ -24,6 +24,7 @@ sensor are then put into a new scene with the environment emitter (``mi.load_dic
 from __future__ import annotations
 
 import copy
+import re
 import xml.etree.ElementTree as ET
 from os import PathLike
 from pathlib import Path
@@ -193,6 +194,8 @@ def load_scene(scene: str | PathLike, envmap, *, resolution: tuple[int, int] | N
         loaded = mi.load_string(xml)
     except Exception as exc:  # Mitsuba raises RuntimeError/ValueError with its parser message
         msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        # Positions in Mitsuba's message refer to shref's rewritten copy, not the file.
+        msg = re.sub(r"At string \(line \d+, col \d+\): ", "", msg)
         raise ShrefInputError(f"Mitsuba cannot load the scene: {msg}", path) from None
     finally:
         resolver.clear()

@@ -1,0 +1,245 @@
+"""render_reference, ReferenceRender files, the render cache, user scenes and the CLI."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import shref
+from shref.cli import main
+from shref.envmap import load_envmap
+from shref.errors import ShrefInputError
+from shref.reference import ReferenceRender, RenderCache, render_reference
+from shref.reference.scenes import SCENE_DIR, prepare_scene_xml
+
+from ._helpers import scene_variant, sun_map
+
+pytestmark = pytest.mark.usefixtures("llvm_variant")
+
+
+@pytest.fixture(scope="module")
+def poly():
+    env = load_envmap("builtin:polynomial")
+    return env, shref.project(env, 4)
+
+
+def _small(scene, env, sh, **kw):
+    kw = {"orders": [0, 2, 4], "spp": 4, "resolution": (24, 16), "progress": False, **kw}
+    return render_reference(scene, env, sh, **kw)
+
+
+def _assert_same(a: ReferenceRender, b: ReferenceRender):
+    for name in ("shadowed", "unshadowed", "normal", "mask", "shadowed_variance",
+                 "unshadowed_variance"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert a.orders == b.orders
+    for o in a.orders:
+        np.testing.assert_array_equal(a.sh[o], b.sh[o])
+
+
+def test_shapes_metadata_and_seeds(poly):
+    env, sh = poly
+    r = _small("sphere", env, sh, cache=False)
+    assert r.shadowed.shape == (2, 16, 24, 3) and r.shadowed.dtype == np.float32
+    assert r.unshadowed.shape == (2, 16, 24, 3)
+    assert r.normal.shape == (16, 24, 3) and r.mask.shape == (16, 24)
+    assert r.orders == [0, 2, 4] and r.sh[2].shape == (16, 24, 3)
+    assert 0 <= r.mask.min() and r.mask.max() == 1
+    # The two renders are independent: same pixels, different noise.
+    assert not np.array_equal(r.shadowed[0], r.shadowed[1])
+    m = r.metadata
+    assert m["spp"] == 4 and m["resolution"] == [24, 16] and m["orders"] == [0, 2, 4]
+    assert m["seeds"][0] != m["seeds"][1] and m["variant"] == "llvm_ad_rgb"
+    assert "E/pi" in m["quantity"] and m["shref_version"] == shref.__version__
+    assert m["scene"]["name"] == "sphere" and m["scene"]["builtin"]
+    # Another user seed gives other streams; the same seed repeats exactly.
+    again = _small("sphere", env, sh, cache=False)
+    _assert_same(r, again)
+    other = _small("sphere", env, sh, cache=False, seed=1)
+    assert not np.array_equal(other.shadowed, r.shadowed)
+
+
+def test_many_passes_equal_one_pass_statistics(poly, monkeypatch):
+    """Splitting spp into passes keeps the estimator: SH and mask are per-sample means."""
+    import shref.reference.render as render_module
+
+    env, sh = poly
+    one = _small("sphere", env, sh, spp=8, cache=False)
+    monkeypatch.setattr(render_module, "SAMPLES_PER_PASS", 24 * 16 * 3)  # passes of 3, 3, 2
+    split = _small("sphere", env, sh, spp=8, cache=False)
+    assert split.metadata["passes_spp"] == [3, 3, 2]
+    full = (one.mask == 1) & (split.mask == 1)
+    # SH channels depend on the normals only: both estimate the same footprint mean; the
+    # order-0 channel is constant, so it is exactly equal (float32) on covered pixels.
+    np.testing.assert_allclose(split.sh[0][full], one.sh[0][full], rtol=1e-6)
+
+
+def test_save_load_roundtrip(poly, tmp_path):
+    env, sh = poly
+    r = _small("sphere", env, sh, cache=False)
+    out = r.save(tmp_path / "out")
+    assert sorted(p.name for p in out.iterdir()) == ["metadata.json", "render.exr"]
+    back = ReferenceRender.load(out)
+    _assert_same(r, back)
+    assert back.metadata == json.loads(json.dumps(r.metadata))
+    # The EXR alone carries the metadata and named channels.
+    import OpenEXR
+
+    f = OpenEXR.File(str(out / "render.exr"), separate_channels=True)
+    assert "shadowed_a.R" in f.channels() and "sh4.B" in f.channels()
+    assert json.loads(f.header()["shref_metadata"])["spp"] == 4
+
+
+def test_load_rejects_non_render(tmp_path):
+    with pytest.raises(ShrefInputError, match="render.exr"):
+        ReferenceRender.load(tmp_path)
+
+
+def test_cache_hit_miss_and_corruption(poly, tmp_path, capsys):
+    env, sh = poly
+    first = _small("sphere", env, sh)
+    root = RenderCache().root
+    entries = list(root.iterdir())
+    assert len(entries) == 1 and "cache" not in first.metadata  # a miss, now stored
+    hit = _small("sphere", env, sh)
+    assert hit.metadata["cache"]["hit"] is True
+    _assert_same(first, hit)
+    # Any change of input is a miss: spp, orders, coefficients, map, seed.
+    _small("sphere", env, sh, spp=5)
+    _small("sphere", env, sh, orders=[0, 2])
+    _small("sphere", env, shref.project(sun_map(), 4))
+    _small("sphere", sun_map(), sh)
+    _small("sphere", env, sh, seed=3)
+    assert len(list(root.iterdir())) == 6
+    # Corrupt the stored EXR: reported, ignored, re-rendered and stored afresh.
+    entry = entries[0]
+    exr = entry / "render.exr"
+    data = bytearray(exr.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    exr.write_bytes(bytes(data))
+    capsys.readouterr()
+    again = _small("sphere", env, sh)
+    assert "corrupt cache entry" in capsys.readouterr().err
+    assert "cache" not in again.metadata
+    _assert_same(first, again)
+    assert _small("sphere", env, sh).metadata["cache"]["hit"] is True
+
+
+def test_cache_key_follows_mesh_bytes(poly, tmp_path):
+    """A scene's referenced mesh is part of the key: new mesh bytes, new render."""
+    env, sh = poly
+    from shref.reference.meshes import write_torus_ply
+
+    shutil.copy(SCENE_DIR / "torus.xml", tmp_path / "torus.xml")
+    write_torus_ply(tmp_path / "meshes" / "torus.ply", segments=24, rings=12)
+    a = _small(tmp_path / "torus.xml", env, sh)
+    assert _small(tmp_path / "torus.xml", env, sh).metadata["cache"]["hit"]
+    write_torus_ply(tmp_path / "meshes" / "torus.ply", segments=32, rings=12)
+    b = _small(tmp_path / "torus.xml", env, sh)
+    assert "cache" not in b.metadata and not np.array_equal(a.mask, b.mask)
+
+
+def test_user_scene_rules_make_materials_white(poly, tmp_path):
+    """A user's sphere with a red conductor, a point light and its own integrator renders
+    exactly like the built-in white sphere."""
+    env, sh = poly
+    root = ET.parse(SCENE_DIR / "sphere.xml").getroot()
+    shape = root.find("shape")
+    shape.remove(shape.find("bsdf"))
+    ET.SubElement(shape, "bsdf", {"type": "roughconductor"})
+    ET.SubElement(shape, "emitter", {"type": "area"})
+    ET.SubElement(root, "emitter", {"type": "point"})
+    ET.SubElement(root, "integrator", {"type": "path"})
+    user = tmp_path / "user.xml"
+    user.write_text(ET.tostring(root, encoding="unicode"))
+    a = _small(user, env, sh, cache=False)
+    b = _small("sphere", env, sh, cache=False)
+    _assert_same(a, b)
+
+
+def test_prepare_scene_xml_rules():
+    text = """<scene version="3.0.0">
+      <bsdf type="conductor" id="metal"/>
+      <emitter type="constant"/>
+      <sensor type="perspective"><film type="specfilm"><integer name="width" value="9"/>
+        <rfilter type="gaussian"/></film><sampler type="stratified"/></sensor>
+      <sensor type="perspective"/>
+      <shape type="sphere"><ref id="metal"/></shape>
+      <shape type="cube"/>
+      <shape type="disk"><bsdf type="blendbsdf"><bsdf type="dielectric"/></bsdf></shape>
+    </scene>"""
+    root = ET.fromstring(prepare_scene_xml(text, resolution=(30, 20)))
+    assert root.find(".//emitter") is None and len(root.findall("sensor")) == 1
+    for el in root.iter("bsdf"):
+        assert el.get("type") in ("twosided", "diffuse")
+    assert root.find("bsdf").get("id") == "metal"
+    for shape in root.findall("shape"):
+        assert shape.find("bsdf") is not None or shape.find("ref") is not None
+    film = root.find("sensor/film")
+    assert film.get("type") == "hdrfilm" and film.find("rfilter").get("type") == "box"
+    values = {el.get("name"): el.get("value") for el in film}
+    assert values["width"] == "30" and values["height"] == "20"
+    assert values["pixel_format"] == "rgba"
+    assert root.find("sensor/sampler").get("type") == "independent"
+
+
+BAD_SCENES = {
+    "not_xml": "<scene version='3.0.0'><shape",
+    "unknown_plugin": "<scene version='3.0.0'><sensor type='perspective'/>"
+                      "<shape type='no_such_shape'/></scene>",
+    "no_shapes": "<scene version='3.0.0'><sensor type='perspective'/></scene>",
+    "no_sensor": "<scene version='3.0.0'><shape type='sphere'/></scene>",
+    "include": "<scene version='3.0.0'><include filename='x.xml'/></scene>",
+    "missing_mesh": "<scene version='3.0.0'><sensor type='perspective'/>"
+                    "<shape type='ply'><string name='filename' value='gone.ply'/></shape></scene>",
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SCENES))
+def test_bad_scene_exits_2(case, tmp_path, capsys):
+    path = tmp_path / f"{case}.xml"
+    path.write_text(BAD_SCENES[case])
+    rc = main(["render", str(path), "--envmap", "builtin:constant", "--spp", "1",
+               "--resolution", "8x8", "--orders", "0", "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and str(path) in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_nothing_visible_exits_2(tmp_path, capsys):
+    scene = scene_variant("sphere", tmp_path, origin="0, 0, 4", target="0, 0, 8")
+    rc = main(["render", scene, "--envmap", "builtin:constant", "--spp", "1",
+               "--resolution", "8x8", "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "no object is visible" in err and scene in err
+
+
+def test_missing_scene_and_bad_options_exit_2(tmp_path, capsys):
+    out = str(tmp_path / "out")
+    base = ["--envmap", "builtin:constant", "-o", out]
+    assert main(["render", "nosuch", *base]) == 2
+    assert main(["render", "sphere", "--resolution", "big", *base]) == 2
+    assert main(["render", "sphere", "--spp", "0", *base]) == 2
+    assert main(["render", "sphere", "--orders", "x", *base]) == 2
+    sh = shref.project(load_envmap("builtin:constant"), 1)
+    sh.save(tmp_path / "c.json")
+    assert main(["render", "sphere", "--coefficients", str(tmp_path / "c.json"),
+                 "--orders", "0-2", *base]) == 2
+    assert "order 1 cannot give order 2" in capsys.readouterr().err
+
+
+def test_cli_writes_channels(tmp_path, capsys):
+    out = tmp_path / "render"
+    rc = main(["render", "sphere", "--envmap", "builtin:constant", "--spp", "2",
+               "--resolution", "16x12", "--orders", "0-2", "-o", str(out)])
+    assert rc == 0
+    captured = capsys.readouterr()
+    assert "wrote" in captured.out and captured.err == ""  # no progress bar off a TTY
+    r = ReferenceRender.load(out)
+    assert r.resolution == (16, 12) and r.orders == [0, 1, 2]
+    full = r.mask == 1
+    np.testing.assert_allclose(r.sh[2][full], 1.0, rtol=2e-6)  # constant map: E/π = 1
