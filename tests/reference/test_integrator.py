@@ -182,3 +182,24 @@ def test_sh_coefficients_do_not_recompile():
     integ.set_sh(shref.project(load_envmap("builtin:polynomial"), 2))
     second = kernel_hashes()
     assert first and first == second
+
+
+@pytest.mark.shared_data
+def test_real_map_unshadowed_matches_brute_force(shared_data, tmp_path):
+    """A real HDR map (Uffizi, 256x128): Mitsuba's rendering of `to_mitsuba()` and the
+    quadrature of `radiance()` agree, so the map conventions and the estimator hold."""
+    env = load_envmap(shared_data / "uffizi_ict_256x128.hdr")
+    v = np.array([0.3, 0.8, -0.52])
+    v /= np.linalg.norm(v)
+    scene = scene_variant("sphere", tmp_path, fov=3, origin=", ".join(map(str, 4 * v)),
+                          target=", ".join(map(str, v)), width=6, height=6)
+    r = render_reference(scene, env, None, orders=[], spp=4096, cache=False, progress=False)
+    n = r.normal.reshape(-1, 3).astype(np.float64)
+    # 256 x 512 nodes: 4x finer than the map's 1.4-degree texels.
+    expected = brute_force_exitant(env, n, mu_nodes=256, phi_nodes=512)
+    measured = r.unshadowed.mean(0).reshape(-1, 3)
+    sd = np.sqrt(r.unshadowed_variance.sum(0)).reshape(-1, 3) / 2.0
+    z = (measured - expected) / sd
+    # Same thresholds as the synthetic test above (108 values, 4.5 sd; mean 4/sqrt(N)).
+    assert np.all(np.abs(z) < 4.5), np.abs(z).max()
+    assert abs(z.mean()) < 4.0 / np.sqrt(z.size), z.mean()
