@@ -24,6 +24,7 @@ sensor are then put into a new scene with the environment emitter (``mi.load_dic
 from __future__ import annotations
 
 import copy
+import re
 import xml.etree.ElementTree as ET
 from os import PathLike
 from pathlib import Path
@@ -49,7 +50,8 @@ BUILTIN_SCENES = {
     "torus": "finely tessellated torus with exact normals (all curvature signs, self-occlusion)",
 }
 
-_WHITE = '<bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" value="1"/></bsdf></bsdf>'
+_WHITE = ('<bsdf type="twosided"><bsdf type="diffuse">'
+          '<rgb name="reflectance" value="1"/></bsdf></bsdf>')
 _NO_BSDF_SHAPES = {"shapegroup", "instance"}
 
 
@@ -185,13 +187,15 @@ def load_scene(scene: str | PathLike, envmap, *, resolution: tuple[int, int] | N
     except (OSError, UnicodeDecodeError) as exc:
         raise ShrefInputError(f"cannot read scene: {exc}", path) from None
     xml = prepare_scene_xml(text, resolution=resolution, path=path)
-    resolver = mi.Thread.thread().file_resolver()
+    resolver = mi.file_resolver()
     saved = mi.FileResolver(resolver)
     resolver.prepend(str(path.resolve().parent))
     try:
         loaded = mi.load_string(xml)
     except Exception as exc:  # Mitsuba raises RuntimeError/ValueError with its parser message
         msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        # Positions in Mitsuba's message refer to shref's rewritten copy, not the file.
+        msg = re.sub(r"At string \(line \d+, col \d+\): ", "", msg)
         raise ShrefInputError(f"Mitsuba cannot load the scene: {msg}", path) from None
     finally:
         resolver.clear()
