@@ -258,51 +258,7 @@ def write_report(render, sh, envmap, *, scene, orders, spp, window, output_dir, 
     timing = {**timing, "metrics_s": time.perf_counter() - t_metrics}
 
     t_write = time.perf_counter()
-    mask = render.mask
-    un_mean = render.unshadowed.mean(axis=0)
-    sh_mean = render.shadowed.mean(axis=0)
-    # error maps against the shadowed reference only where it differs from the unshadowed
-    # one by more than float32 rounding (a convex object does not shadow itself)
-    gap = float(np.abs(render.shadowed - render.unshadowed).max())
-    self_shadowed = gap > 1e-5 * max(float(np.abs(render.unshadowed).max()), 1e-30)
-    k = I.exposure_for(un_mean, mask)
-    png = {
-        "envmap": I.png_bytes(I.envmap_preview(envmap)),
-        "reference_unshadowed": I.png_bytes(I.tone_map(un_mean, k)),
-        "reference_shadowed": I.png_bytes(I.tone_map(sh_mean, k)),
-    }
-    exr = {
-        "reference_unshadowed_seed0": render.unshadowed[0],
-        "reference_unshadowed_seed1": render.unshadowed[1],
-        "reference_shadowed_seed0": render.shadowed[0],
-        "reference_shadowed_seed1": render.shadowed[1],
-        "normal": render.normal,
-        "coverage": np.repeat(np.asarray(mask, np.float32)[..., None], 3, axis=-1),
-    }
-    for L in orders:
-        s = render.sh[L]
-        png[f"sh/{L}"] = I.png_bytes(I.tone_map(s, k))
-        exr[f"sh_L{L}"] = s
-        refs = [("unshadowed", un_mean)] + ([("shadowed", sh_mean)] if self_shadowed else [])
-        for ref_name, ref in refs:
-            signed = I.signed_error(s, ref, mask)
-            rel = I.relative_error(s, ref, mask)
-            lum = signed @ np.array([0.2126, 0.7152, 0.0722])
-            lim = max(float(np.nanpercentile(np.abs(lum), 99.5)), 1e-4)
-            png[f"signed/{ref_name}/{L}"] = I.heatmap_png(
-                lum, kind="signed", limit=lim, title=f"order {L}: signed error vs {ref_name}",
-                label="(s − r) / peak, luminance")
-            rlim = max(float(np.nanpercentile(rel, 99.5)), 1e-4)
-            png[f"relative/{ref_name}/{L}"] = I.heatmap_png(
-                rel, kind="relative", limit=rlim,
-                title=f"order {L}: relative error vs {ref_name}",
-                label="|s − r| / max(r, 1% peak), max channel")
-            sfx = "" if ref_name == "unshadowed" else "_shadowed"
-            exr[f"error_signed_L{L}{sfx}"] = np.nan_to_num(signed * float(
-                np.asarray(ref)[M.covered(mask)].max())).astype(np.float32)
-            exr[f"error_relative_L{L}{sfx}"] = np.repeat(
-                np.nan_to_num(rel)[..., None], 3, axis=-1).astype(np.float32)
-
+    png, exr = I.report_images(render, envmap, orders)
     files = {"html": "index.html", "markdown": "report.md", "metrics": "metrics.json",
              "coefficients": "coefficients.json"}
     files.update({f"png/{role}": "png/" + role.replace("/", "_") + ".png" for role in png})

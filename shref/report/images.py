@@ -30,6 +30,7 @@ __all__ = [
     "relative_error",
     "heatmap_png",
     "envmap_preview",
+    "report_images",
 ]
 
 #: Background of uncovered pixels in heatmaps (RGBA).
@@ -129,3 +130,61 @@ def envmap_preview(envmap, *, width: int = 512) -> np.ndarray:
     hh, ww = (h // f) * f, (w // f) * f
     small = data[:hh, :ww].reshape(hh // f, f, ww // f, f, 3).mean(axis=(1, 3))
     return tone_map(small, exposure_for(small))
+
+
+def _self_shadowed(render) -> bool:
+    """True if the shadowed reference differs from the unshadowed beyond float32 rounding
+    (a convex object does not shadow itself: then no separate shadowed error maps)."""
+    gap = float(np.abs(render.shadowed - render.unshadowed).max())
+    return gap > 1e-5 * max(float(np.abs(render.unshadowed).max()), 1e-30)
+
+
+def report_images(render, envmap, orders) -> tuple[dict, dict]:
+    """The PNG previews (bytes by role) and EXR images (float32 (H, W, 3) by name) of a report.
+
+    Roles: ``envmap``, ``reference_unshadowed``, ``reference_shadowed``, ``sh/L``,
+    ``signed/REF/L``, ``relative/REF/L`` (REF ``unshadowed``, and ``shadowed`` when the
+    scene shadows itself). EXR: both seeds of both references, ``normal``, ``coverage``,
+    ``sh_L<L>``, ``error_signed_L<L>`` (s - r in E/π), ``error_relative_L<L>`` (replicated
+    to RGB), with a ``_shadowed`` suffix against the shadowed reference.
+    """
+    mask = render.mask
+    sel = covered(mask)
+    un_mean = render.unshadowed.mean(axis=0)
+    sh_mean = render.shadowed.mean(axis=0)
+    k = exposure_for(un_mean, mask)
+    png = {
+        "envmap": png_bytes(envmap_preview(envmap)),
+        "reference_unshadowed": png_bytes(tone_map(un_mean, k)),
+        "reference_shadowed": png_bytes(tone_map(sh_mean, k)),
+    }
+    exr = {
+        "reference_unshadowed_seed0": render.unshadowed[0],
+        "reference_unshadowed_seed1": render.unshadowed[1],
+        "reference_shadowed_seed0": render.shadowed[0],
+        "reference_shadowed_seed1": render.shadowed[1],
+        "normal": render.normal,
+        "coverage": np.repeat(np.asarray(mask, np.float32)[..., None], 3, axis=-1),
+    }
+    refs = [("unshadowed", un_mean)] + ([("shadowed", sh_mean)] if _self_shadowed(render)
+                                        else [])
+    for L in orders:
+        s = render.sh[L]
+        png[f"sh/{L}"] = png_bytes(tone_map(s, k))
+        exr[f"sh_L{L}"] = s
+        for name, ref in refs:
+            signed = luminance(signed_error(s, ref, mask))
+            rel = relative_error(s, ref, mask)
+            png[f"signed/{name}/{L}"] = heatmap_png(
+                signed, kind="signed", limit=max(float(np.nanpercentile(np.abs(signed), 99.5)),
+                                                 1e-4),
+                title=f"order {L}: signed error vs {name}", label="(s − r) / peak, luminance")
+            png[f"relative/{name}/{L}"] = heatmap_png(
+                rel, kind="relative", limit=max(float(np.nanpercentile(rel, 99.5)), 1e-4),
+                title=f"order {L}: relative error vs {name}",
+                label="|s − r| / max(r, 1% peak), max channel")
+            sfx = "" if name == "unshadowed" else "_shadowed"
+            exr[f"error_signed_L{L}{sfx}"] = np.where(sel[..., None], s - ref, 0.0)
+            exr[f"error_relative_L{L}{sfx}"] = np.repeat(np.nan_to_num(rel)[..., None], 3,
+                                                         axis=-1)
+    return png, {name: np.asarray(v, np.float32) for name, v in exr.items()}
