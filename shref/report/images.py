@@ -58,10 +58,10 @@ def tone_map(rgb: np.ndarray, exposure: float) -> np.ndarray:
 
 def png_bytes(image: np.ndarray) -> bytes:
     """Encode an (H, W, 3|4) uint8 image as PNG."""
-    from PIL import Image
+    from matplotlib.image import imsave
 
     buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(image)).save(buf, format="PNG")
+    imsave(buf, np.ascontiguousarray(image), format="png")
     return buf.getvalue()
 
 
