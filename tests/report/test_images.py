@@ -31,7 +31,7 @@ def test_exposure_maps_99th_percentile_luminance_to_one():
     assert np.percentile(y, 99) == pytest.approx(1.0, rel=1e-12)
 
 
-def test_heatmap_rejects_unknown_kind_and_draws_nan_grey():
+def test_heatmap_is_png_and_kind_is_validated():
     v = np.full((8, 8), np.nan)
     v[2:6, 2:6] = 0.5
     png = images.heatmap_png(v, kind="relative", limit=1.0, title="t", label="l")
