@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sh.basis import band_of, coefficient_count, real_sh_drjit
+from ..sh.basis import real_sh_drjit
 from ..sh.coefficients import SHCoefficients
 
 __all__ = [
@@ -120,7 +120,7 @@ def _define_class():
         def aov_names(self):
             return channel_layout(self.orders)
 
-        def _sh_channels(self, n, active):
+        def _sh_channels(self, n):
             """List of 3 * len(orders) Floats: Σ_{l<=L} c'_lm Y_lm(F n) per order L."""
             if self.max_order < 0:
                 return []
@@ -131,15 +131,11 @@ def _define_class():
             y = f[3] * n.x + f[4] * n.y + f[5] * n.z
             z = f[6] * n.x + f[7] * n.y + f[8] * n.z
             basis = real_sh_drjit(x, y, z, self.max_order)
-            bands = band_of(self.max_order)
             out, acc = [], [mi.Float(0.0), mi.Float(0.0), mi.Float(0.0)]
-            k = 0
-            for band in range(self.max_order + 1):
-                while k < coefficient_count(self.max_order) and bands[k] == band:
+            for band in range(self.max_order + 1):  # partial sums: order L = bands 0..L
+                for k in range(band * band, (band + 1) ** 2):
                     for ch in range(3):
-                        coef = self._packed[9 + 3 * k + ch]
-                        acc[ch] = dr.fma(coef, basis[k], acc[ch])
-                    k += 1
+                        acc[ch] = dr.fma(self._packed[9 + 3 * k + ch], basis[k], acc[ch])
                 if band in self.orders:
                     out += list(acc)
             return out
@@ -198,7 +194,7 @@ def _define_class():
             aovs += [shadowed[i] * shadowed[i] for i in range(3)]
             aovs += [unshadowed[i] * unshadowed[i] for i in range(3)]
             aovs += [dr.select(valid, n[i], 0.0) for i in range(3)]
-            aovs += [dr.select(valid, v, 0.0) for v in self._sh_channels(n, valid)]
+            aovs += [dr.select(valid, v, 0.0) for v in self._sh_channels(n)]
             return shadowed, valid, aovs
 
         def to_string(self):

@@ -243,3 +243,19 @@ def test_cli_writes_channels(tmp_path, capsys):
     assert r.resolution == (16, 12) and r.orders == [0, 1, 2]
     full = r.mask == 1
     np.testing.assert_allclose(r.sh[2][full], 1.0, rtol=2e-6)  # constant map: E/π = 1
+
+
+def test_progress_only_on_a_terminal(poly, monkeypatch):
+    import io
+    import sys
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    env, sh = poly
+    for stream, progress, shown in ((Terminal(), True, True), (Terminal(), False, False),
+                                    (io.StringIO(), True, False)):
+        monkeypatch.setattr(sys, "stderr", stream)
+        _small("sphere", env, sh, cache=False, progress=progress)
+        assert ("render sphere.xml" in stream.getvalue()) is shown
