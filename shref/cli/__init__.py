@@ -19,6 +19,8 @@ COMMANDS = {
     "export": ".export",
     "import": ".import_",
     "diagnose": ".diagnose",
+    "render": ".render",
+    "report": ".report",
 }
 
 
