@@ -387,5 +387,9 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *
         shadowed_variance=f32([variance(ch, "shadowed") for ch in runs]),
         unshadowed_variance=f32([variance(ch, "unshadowed") for ch in runs]))
     if cache:
-        store.put(key, result)
+        try:
+            store.put(key, result)
+        except OSError as exc:  # a read-only or full cache must not lose the render
+            print(f"shref: could not store the render in the cache {store.root}: {exc}",
+                  file=sys.stderr)
     return result

@@ -259,3 +259,35 @@ def test_progress_only_on_a_terminal(poly, monkeypatch):
         monkeypatch.setattr(sys, "stderr", stream)
         _small("sphere", env, sh, cache=False, progress=progress)
         assert ("render sphere.xml" in stream.getvalue()) is shown
+
+
+def test_sh_channel_matches_irradiance_at_pixel_normals(tmp_path):
+    """Through render_reference: fully covered pixels' SH channels equal
+    sh.truncated(L).irradiance(n)/π at the pixel normal. A 3-degree camera keeps the
+    normals of one pixel within ~0.004 rad, so averaging over the footprint changes the
+    value by < 1e-5 relative (the tolerance below is 1e-4 of the image's peak)."""
+    env = sun_map()
+    sh = shref.project(env, 8)
+    v = np.array([0.4, 0.7, -0.6])
+    v /= np.linalg.norm(v)
+    scene = scene_variant("sphere", tmp_path, fov=3, origin=", ".join(map(str, 4 * v)),
+                          target=", ".join(map(str, v)), width=8, height=8)
+    r = render_reference(scene, env, sh, orders=[0, 2, 8], spp=16, cache=False,
+                         progress=False)
+    assert np.all(r.mask == 1)
+    n = r.normal.reshape(-1, 3).astype(np.float64)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    for order in r.orders:
+        expected = shref.irradiance(sh.truncated(order), n, divide_by_pi=True)
+        got = r.sh[order].reshape(-1, 3)
+        np.testing.assert_allclose(got, expected, atol=1e-4 * np.abs(expected).max())
+
+
+def test_unwritable_cache_keeps_the_render(poly, tmp_path, monkeypatch, capsys):
+    env, sh = poly
+    blocker = tmp_path / "file-not-dir"
+    blocker.write_text("x")
+    monkeypatch.setenv("SHREF_CACHE_DIR", str(blocker / "cache"))
+    r = _small("sphere", env, sh)
+    assert r.shadowed.shape == (2, 16, 24, 3)
+    assert "could not store the render" in capsys.readouterr().err
