@@ -6,7 +6,7 @@
     <default name="spp" value="64"/>
     <default name="width" value="160"/>
     <default name="height" value="120"/>
-    <default name="fov" value="40"/>
+    <default name="fov" value="52"/>
     <default name="origin" value="0, 0.8, 4"/>
     <default name="target" value="0, 0, 0"/>
 
