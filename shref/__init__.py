@@ -16,6 +16,7 @@ _configure_llvm()  # before anything imports drjit
 
 __version__ = "0.1.0"
 
+from .decide import gate  # noqa: E402
 from .envmap import EnvMap, load_envmap  # noqa: E402
 from .errors import ShrefInputError  # noqa: E402
 from .sh import SHCoefficients, load_coefficients, project  # noqa: E402
@@ -35,4 +36,5 @@ __all__ = [
     "SHCoefficients",
     "EnvMap",
     "ShrefInputError",
+    "gate",
 ]

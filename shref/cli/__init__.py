@@ -21,6 +21,8 @@ COMMANDS = {
     "diagnose": ".diagnose",
     "render": ".render",
     "report": ".report",
+    "recommend": ".recommend",
+    "gate": ".gate",
 }
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from ..errors import ShrefInputError
+from .._parse import parse_orders, parse_resolution
 
-__all__ = ["add_envmap_options", "envmap_from_args", "parse_orders"]
+__all__ = ["add_envmap_options", "envmap_from_args", "parse_orders", "parse_resolution"]
 
 
 def add_envmap_options(parser: argparse.ArgumentParser) -> None:
@@ -43,25 +43,3 @@ def envmap_from_args(spec: str, args: argparse.Namespace):
                for k in ("rows", "nonfinite", "negative", "frame", "rotate", "colour_space")
                if getattr(args, k, None) is not None}
     return load_envmap(spec, layout=getattr(args, "layout", "auto"), **options)
-
-
-def parse_orders(text: str) -> list[int]:
-    """'0-8', '2', '0,2,4' or '0-4,8' -> sorted list of orders; ShrefInputError if malformed."""
-    orders: set[int] = set()
-    try:
-        for part in text.split(","):
-            part = part.strip()
-            if "-" in part:
-                lo, hi = (int(x) for x in part.split("-", 1))
-                if lo > hi:
-                    raise ValueError
-                orders.update(range(lo, hi + 1))
-            else:
-                orders.add(int(part))
-    except ValueError:
-        raise ShrefInputError(
-            f"orders {text!r} not understood; write e.g. '0-8', '2' or '0,2,4'"
-        ) from None
-    if not orders or min(orders) < 0:
-        raise ShrefInputError(f"orders {text!r} must be non-negative integers")
-    return sorted(orders)

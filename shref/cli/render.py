@@ -2,19 +2,7 @@
 
 from __future__ import annotations
 
-from ..errors import ShrefInputError
-from .common import add_envmap_options, envmap_from_args, parse_orders
-
-
-def _parse_resolution(text: str | None):
-    if text is None:
-        return None
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise ShrefInputError(f"resolution {text!r} not understood; write WxH, e.g. 128x128") \
-            from None
-    return w, h
+from .common import add_envmap_options, envmap_from_args, parse_orders, parse_resolution
 
 
 def add_parser(sub) -> None:
@@ -46,7 +34,7 @@ def run(args) -> int:
     from ..reference import render_reference
     from ..sh import load_coefficients, project
 
-    resolution = _parse_resolution(args.resolution)
+    resolution = None if args.resolution is None else parse_resolution(args.resolution)
     orders = parse_orders(args.orders) if args.orders.strip() else []
     env = envmap_from_args(args.envmap, args)
     if args.coefficients is not None:

@@ -6,9 +6,9 @@ import re
 from pathlib import Path
 
 from ..errors import ShrefInputError
-from .common import add_envmap_options, envmap_from_args, parse_orders
+from .common import add_envmap_options, envmap_from_args, parse_orders, parse_resolution
 
-__all__ = ["add_parser", "run", "default_envmap", "parse_resolution"]
+__all__ = ["add_parser", "run", "default_envmap"]
 
 #: Defaults of a bare ``shref report``: sized to finish in well under a minute on 2 cores
 #: (measured in docs/report.md).
@@ -33,15 +33,6 @@ def default_envmap() -> str:
         if name in builtin.BUILTIN_MAPS:
             return f"builtin:{name}"
     return "builtin:polynomial"
-
-
-def parse_resolution(text: str) -> tuple[int, int]:
-    """'WxH' -> (W, H); ShrefInputError if malformed or not positive."""
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
-    if not m or int(m.group(1)) < 1 or int(m.group(2)) < 1:
-        raise ShrefInputError(f"resolution {text!r} not understood; write WIDTHxHEIGHT, "
-                              "e.g. 256x256")
-    return int(m.group(1)), int(m.group(2))
 
 
 def _slug(text: str) -> str:

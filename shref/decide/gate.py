@@ -102,36 +102,50 @@ def _baseline_value(baseline: dict, check: GateCheck) -> float | None:
     return metric_value(check.metric, per_order[check.reference])
 
 
+#: Basis order of the reference renders gates use: checks of orders up to this share one
+#: cached render per scene, map, spp and resolution (their SH images are exact sums over
+#: the render's basis moments, whatever the coefficients).
+GATE_BASIS_ORDER = 8
+
+
+def check_coefficients(check: GateCheck, envmap):
+    """The coefficients a check judges: the user's file (in its convention) or shref's."""
+    from ..sh import load_coefficients, project
+
+    if check.coefficients is None:
+        return project(envmap.to_latlong(), check.order, window=check.window)
+    if check.convention == "shref":
+        sh = load_coefficients(check.coefficients)
+    else:
+        from ..export import import_coefficients
+
+        sh = import_coefficients(check.coefficients, check.convention)
+    if sh.order < check.order:
+        raise ShrefInputError(
+            f"coefficients are of order {sh.order}, the check asks for order {check.order}",
+            check.coefficients)
+    sh = sh.truncated(check.order)
+    if check.window is not None:
+        from ..sh.windows import apply_window
+
+        sh = apply_window(sh, check.window)
+    return sh
+
+
 def measure_check(check: GateCheck, *, progress: bool = False) -> tuple[float, dict]:
     """Measure one check: its metric value and the full metric dict of its order."""
     from ..envmap import load_envmap
     from ..reference.render import render_reference
     from ..report.metrics import error_metrics
-    from ..sh import load_coefficients, project
 
     envmap = load_envmap(check.envmap)
-    if check.coefficients is not None:
-        if check.convention == "shref":
-            sh = load_coefficients(check.coefficients)
-        else:
-            from ..export import import_coefficients
-
-            sh = import_coefficients(check.coefficients, check.convention)
-        if sh.order < check.order:
-            raise ShrefInputError(
-                f"coefficients are of order {sh.order}, the check asks for order {check.order}",
-                check.coefficients)
-        if check.window is not None:
-            from ..sh.windows import apply_window
-
-            sh = apply_window(sh, check.window)
-    else:
-        sh = project(envmap.to_latlong(), check.order, window=check.window)
-    render = render_reference(check.scene, envmap, sh, orders=[check.order], spp=check.spp,
+    sh = check_coefficients(check, envmap)
+    render = render_reference(check.scene, envmap, None,
+                              basis_order=max(GATE_BASIS_ORDER, check.order), spp=check.spp,
                               resolution=check.resolution, seed=0, cache=True,
                               progress=progress)
     ref = render.unshadowed if check.reference == "unshadowed" else render.shadowed
-    metrics = error_metrics(render.sh[check.order], ref[0], ref[1], render.mask)
+    metrics = error_metrics(render.sh_image(sh), ref[0], ref[1], render.mask)
     return metric_value(check.metric, metrics), metrics
 
 

@@ -32,6 +32,7 @@ from typing import Any
 
 import tomllib
 
+from .._parse import parse_resolution
 from ..errors import ShrefInputError
 
 __all__ = ["GateCheck", "read_gate_file", "CHECK_KEYS", "REFERENCES"]
@@ -106,10 +107,10 @@ def _key_lines(text: str) -> tuple[dict[tuple[int, str], int], list[int], dict[s
 
 
 def _parse_resolution(value: str, where: str, path) -> tuple[int, int]:
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", value)
-    if not m or min(int(m.group(1)), int(m.group(2))) < 1:
-        raise ShrefInputError(f"{where}: resolution {value!r} must look like '96x96'", path)
-    return int(m.group(1)), int(m.group(2))
+    try:
+        return parse_resolution(value)
+    except ShrefInputError as exc:
+        raise ShrefInputError(f"{where}: {exc.problem}", path) from None
 
 
 def read_gate_file(path: str | PathLike, *, metrics: tuple[str, ...] | None = None

@@ -91,14 +91,20 @@ def recommend_from_metrics(per_order: dict, floor_metrics: dict, *, metric: str,
                           value_at_order_2=values.get(2), noise_floor=floor, values=values)
 
 
-def _measure_orders(scene, envmap, sh, orders, *, spp, resolution, reference, progress):
+def _render(scene, envmap, max_order, *, spp, resolution, progress):
     from ..reference.render import render_reference
+
+    return render_reference(scene, envmap, None, basis_order=max_order, spp=spp,
+                            resolution=resolution, seed=0, cache=True, progress=progress)
+
+
+def _measure_orders(render, coefficients_by_order: dict, reference: str):
+    """Per-order ``error_metrics`` and the noise-floor stand-in (see recommend_from_metrics)."""
     from ..report.metrics import error_metrics, noise_floor
 
-    render = render_reference(scene, envmap, sh, orders=orders, spp=spp,
-                              resolution=resolution, seed=0, cache=True, progress=progress)
     ref = render.unshadowed if reference == "unshadowed" else render.shadowed
-    per_order = {o: error_metrics(render.sh[o], ref[0], ref[1], render.mask) for o in orders}
+    per_order = {o: error_metrics(render.sh_image(sh), ref[0], ref[1], render.mask)
+                 for o, sh in coefficients_by_order.items()}
     floor = error_metrics(ref[0], ref[0], ref[1], render.mask)
     floor["corrected_resolution"] = noise_floor(ref[0], ref[1], render.mask)[
         "corrected_resolution"]
@@ -109,29 +115,53 @@ def recommend(envmap_spec: str, *, scene: str = "sphere", tolerance: float,
               metric: str = "rel_rmse", window: str | None = "hann", max_order: int = 8,
               spp: int = 64, resolution=(96, 96), reference: str = "unshadowed",
               progress: bool = False) -> Recommendation:
-    """Recommend an order for one map on one scene (and compare with ``window``)."""
+    """Recommend an order for one map on one scene, and say whether ``window`` changes it.
+
+    One reference render serves every order and the windowed comparison: SH images are
+    exact sums over the render's basis moments. With a window, each order gets its own
+    windowed projection (windows depend on the order).
+    """
     from ..envmap import load_envmap
     from ..sh import project
     from ..sh.project import check_order
 
     max_order = check_order(max_order)
     envmap = load_envmap(envmap_spec)
-    latlong = envmap.to_latlong()
-    orders = list(range(max_order + 1))
-    sh = project(latlong, max_order)
-    per_order, floor = _measure_orders(scene, envmap, sh, orders, spp=spp,
-                                       resolution=resolution, reference=reference,
-                                       progress=progress)
+    full = project(envmap.to_latlong(), max_order)
+    render = _render(scene, envmap, max_order, spp=spp, resolution=resolution,
+                     progress=progress)
+    plain = {o: full.truncated(o) for o in range(max_order + 1)}
+    per_order, floor = _measure_orders(render, plain, reference)
     rec = recommend_from_metrics(per_order, floor, metric=metric, tolerance=tolerance,
                                  envmap=str(envmap_spec), scene=str(scene))
     if window is not None:
         from ..sh.windows import apply_window
 
-        per_w, floor_w = _measure_orders(scene, envmap, apply_window(sh, window), orders,
-                                         spp=spp, resolution=resolution,
-                                         reference=reference, progress=progress)
-        rec.windowed = recommend_from_metrics(per_w, floor_w, metric=metric,
+        windowed = {o: apply_window(sh, window) for o, sh in plain.items()}
+        per_w, _ = _measure_orders(render, windowed, reference)
+        rec.windowed = recommend_from_metrics(per_w, floor, metric=metric,
                                               tolerance=tolerance, envmap=str(envmap_spec),
                                               scene=str(scene))
         rec.window = window
     return rec
+
+
+def recommend_table(recs: list, errors: dict) -> str:
+    """Markdown table of recommendations (and of maps that could not be read)."""
+    lines = ["| map | scene | status | order | value at order | value at order 2 | noise floor "
+             "| windowed order | window changes answer |",
+             "|---|---|---|---|---|---|---|---|---|"]
+
+    def fmt(v):
+        return "—" if v is None else f"{v:.4g}"
+
+    for r in recs:
+        w = r.windowed
+        lines.append(
+            f"| {r.envmap} | {r.scene} | {r.status} | {fmt(r.order)} | {fmt(r.value_at_order)} "
+            f"| {fmt(r.value_at_order_2)} | {fmt(r.noise_floor)} | "
+            f"{'—' if w is None else fmt(w.order)} | "
+            f"{'—' if w is None else ('yes' if r.window_changes_answer else 'no')} |")
+    for name, message in errors.items():
+        lines.append(f"| {name} | — | error: {message} | — | — | — | — | — | — |")
+    return "\n".join(lines) + "\n"

@@ -99,9 +99,9 @@ def row_fourier_sums_drjit(
     fixed order, so the result is deterministic. The width, chunk and order are opaque or
     structural: changing only the pixel values reuses the compiled kernel.
     """
-    from .._backend import array_namespace
-
     import drjit as dr
+
+    from .._backend import array_namespace
 
     ns = array_namespace()
     h, w, nc = data.shape

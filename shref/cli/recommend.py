@@ -1,0 +1,99 @@
+"""``shref recommend``: the smallest SH order that meets a tolerance, per map and scene."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ..errors import ShrefInputError
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("recommend", help="recommend the smallest SH order meeting a tolerance")
+    p.add_argument("scene", nargs="?", default="sphere", help="scene (default: sphere)")
+    p.add_argument("--envmap", nargs="+", required=True,
+                   help="maps: files, builtin:NAME specs or folders of maps")
+    p.add_argument("--tolerance", type=float, required=True, help="largest accepted error")
+    p.add_argument("--metric", default="rel_rmse",
+                   help="rel_rmse (noise-corrected, default), p99_rel, max_rel, delta_e, ...")
+    p.add_argument("--window", default="hann",
+                   help="window to compare with (default hann; 'none' to skip)")
+    p.add_argument("--max-order", type=int, default=8, help="highest order tried (default 8)")
+    p.add_argument("--spp", type=int, default=64, help="reference spp per seed (default 64)")
+    p.add_argument("--resolution", default="96x96", help="render resolution WxH")
+    p.add_argument("--reference", choices=("unshadowed", "shadowed"), default="unshadowed")
+    p.add_argument("-o", "--output", default=None,
+                   help="folder for recommend.json and recommend.md (default: printed only, "
+                        "or reports/recommend/ when a folder of maps is given)")
+    p.set_defaults(handler=run)
+
+
+def _expand(specs: list[str]) -> tuple[list[str], bool]:
+    from ..envmap.imageio import IMAGE_SUFFIXES
+
+    out: list[str] = []
+    folder = False
+    for spec in specs:
+        p = Path(spec)
+        if not spec.startswith("builtin:") and p.is_dir():
+            folder = True
+            files = sorted(f for f in p.iterdir() if f.suffix.lower() in IMAGE_SUFFIXES)
+            if not files:
+                raise ShrefInputError("folder holds no .exr/.hdr/.pfm maps", p)
+            out += [str(f) for f in files]
+        else:
+            out.append(spec)
+    return out, folder
+
+
+def run(args) -> int:
+    from tqdm import tqdm
+
+    from .._atomic import atomic_write_text
+    from ..decide.measure import METRICS
+    from ..decide.recommend import recommend, recommend_table
+    from .common import parse_resolution
+
+    if args.metric not in METRICS:
+        raise ShrefInputError(f"unknown metric {args.metric!r}; choose one of "
+                              f"{', '.join(METRICS)}")
+    if not args.tolerance > 0:
+        raise ShrefInputError(f"--tolerance must be positive, got {args.tolerance}")
+    resolution = parse_resolution(args.resolution)
+    window = None if args.window in (None, "none") else args.window
+    maps, folder = _expand(args.envmap)
+    recs, errors = [], {}
+    for spec in tqdm(maps, desc="recommend", unit="map", file=sys.stderr,
+                     disable=not sys.stderr.isatty() or len(maps) < 2):
+        try:
+            recs.append(recommend(spec, scene=args.scene, tolerance=args.tolerance,
+                                  metric=args.metric, window=window,
+                                  max_order=args.max_order, spp=args.spp,
+                                  resolution=resolution, reference=args.reference))
+        except ShrefInputError as exc:
+            if len(maps) == 1:
+                raise
+            errors[spec] = exc.problem
+    table = recommend_table(recs, errors)
+    print(table, end="")
+    for r in recs:
+        if r.status == "needs_more_samples":
+            print(f"{r.envmap}: tolerance {r.tolerance:g} is below what the reference resolves "
+                  f"({r.metric} noise floor {r.noise_floor:.3g}); render with more --spp "
+                  "instead of guessing")
+        elif r.status == "not_met":
+            print(f"{r.envmap}: no order up to {args.max_order} meets {r.metric} <= "
+                  f"{r.tolerance:g}")
+    out_dir = args.output or ("reports/recommend" if folder else None)
+    if out_dir:
+        doc = {"format": "shref.recommend/1", "metric": args.metric,
+               "tolerance": args.tolerance, "reference": args.reference,
+               "quantity": "E/pi (radiance of a white Lambertian surface)",
+               "results": [r.to_json() for r in recs], "errors": errors}
+        atomic_write_text(Path(out_dir) / "recommend.json", json.dumps(doc, indent=1) + "\n")
+        atomic_write_text(Path(out_dir) / "recommend.md", table)
+        print(f"wrote {out_dir}/recommend.json and recommend.md")
+    if errors:
+        return 2
+    return 0 if all(r.status == "met" for r in recs) else 1
