@@ -2,8 +2,11 @@
 
 Key: SHA-256 of a canonical JSON of everything a render depends on: the scene file's
 bytes and those of every file it references (meshes), the lat-long map Mitsuba renders
-(node data, shape and frame), spp, resolution, seed, SH orders and the E/π coefficients
-with their frame, the Mitsuba variant and the shref version (which pins the integrator).
+(node data, shape and frame), spp, resolution, seed, the SH basis order of the basis
+moments, the Mitsuba variant and the shref version (which pins the integrator). No SH
+coefficients: a render stores basis moments, from which the SH image of any coefficients
+is computed (:meth:`~shref.reference.render.ReferenceRender.sh_image`), so one entry
+serves every coefficient set up to its basis order.
 
 Location: ``$SHREF_CACHE_DIR`` if set, else ``~/.cache/shref/renders``. Each entry is a
 directory ``<key>/`` holding a saved :class:`~shref.reference.render.ReferenceRender`
@@ -26,7 +29,6 @@ import numpy as np
 
 from .._atomic import atomic_directory
 from ..errors import ShrefInputError
-from .integrator import exitant_coefficients
 from .scenes import referenced_files
 
 __all__ = ["RenderCache", "render_key", "default_cache_dir", "envmap_hash"]
@@ -58,7 +60,7 @@ def envmap_hash(envmap) -> str:
     return h.hexdigest()
 
 
-def render_key(scene_path: str | PathLike, envmap, sh, *, orders, spp, resolution, seed,
+def render_key(scene_path: str | PathLike, envmap, *, basis_order, spp, resolution, seed,
                variant) -> str:
     """The cache key (hex SHA-256) of a render; see the module docstring."""
     from .. import __version__
@@ -70,17 +72,11 @@ def render_key(scene_path: str | PathLike, envmap, sh, *, orders, spp, resolutio
             files[ref.name + ":" + str(len(files))] = _file_hash(ref)
         except OSError:
             files[str(ref)] = "missing"
-    coeffs = None
-    if orders:
-        c = exitant_coefficients(sh.truncated(max(orders)))
-        coeffs = hashlib.sha256(np.ascontiguousarray(c, dtype=np.float64).tobytes()
-                                + np.asarray(sh.world_to_basis, dtype=np.float64).tobytes()
-                                ).hexdigest()
     doc = {
         "scene": _file_hash(scene_path), "scene_files": files,
         "envmap": envmap_hash(envmap), "spp": int(spp),
         "resolution": None if resolution is None else [int(v) for v in resolution],
-        "seed": int(seed), "orders": [int(o) for o in orders], "coefficients": coeffs,
+        "seed": int(seed), "basis_order": int(basis_order),
         "variant": variant, "shref_version": __version__,
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()

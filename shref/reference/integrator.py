@@ -18,18 +18,20 @@ sample (so every channel sees identical pixel filtering and footprint):
     the per-pixel sample variance (m2 - m1²) and so the standard error of each pixel.
 ``normal.X/Y/Z``
     The shading normal (Mitsuba world frame).
-``sh<L>.R/G/B`` for every requested order L
-    The order-L SH reconstruction of E/π at the shading normal, Σ_{l<=L} Â_l/π c_lm Y_lm.
+``basis.0000`` ... ``basis.<K-1>``, K = (L+1)² for ``basis_order`` L
+    The real SH basis Y_k (:func:`shref.sh.basis.real_sh_drjit`, index k = l(l+1)+m) at
+    the shading normal in shref's identity frame (the basis evaluated at the Mitsuba
+    world normal). Their pixel means are the **basis moments** M_k = <Y_k(n)>. The SH
+    reconstruction is linear in the coefficients, so the pixel value of the SH image of
+    *any* coefficients is Σ_k c'_k M_k, with c' the E/π coefficients moved to the
+    identity frame (:func:`exitant_coefficients`, then
+    :func:`shref.sh.rotation.change_frame`): exactly the box-filtered mean of the
+    per-sample reconstructions, with no coefficient in the kernel.
 The film's alpha channel is the coverage (1 where the camera ray hits a shape).
 
 Every channel is 0 for a camera ray that misses (so pixel values are premultiplied by
 coverage at silhouettes) and the film must use the ``box`` pixel filter so no sample
 leaks into a neighbouring pixel.
-
-The SH coefficients (E/π, i.e. radiance coefficients times Â_l/π) and the coefficients'
-3x3 frame are uploaded as one evaluated Dr.Jit array (:meth:`ShrefReferenceIntegrator.set_sh`),
-not as Python literals, so a new map re-uses the compiled kernel. The basis is
-:func:`shref.sh.basis.real_sh_drjit`, evaluated at ``world_to_basis @ n``.
 
 References
 ----------
@@ -49,6 +51,7 @@ __all__ = [
     "INTEGRATOR_NAME",
     "register",
     "channel_layout",
+    "basis_channel_names",
     "exitant_coefficients",
     "make_integrator",
 ]
@@ -59,15 +62,18 @@ INTEGRATOR_NAME = "shref_reference"
 _registered: set[str] = set()
 
 
-def channel_layout(orders: list[int]) -> list[str]:
-    """AOV channel names, in order, produced for the requested SH ``orders``."""
+def basis_channel_names(basis_order: int) -> list[str]:
+    """Names ``basis.0000`` ... of the (basis_order+1)² basis-moment channels."""
+    return [f"basis.{k:04d}" for k in range((basis_order + 1) ** 2)]
+
+
+def channel_layout(basis_order: int) -> list[str]:
+    """AOV channel names, in order, produced for SH basis order ``basis_order`` (-1: none)."""
     names = []
     for group in ("unshadowed", "shadowed_m2", "unshadowed_m2"):
         names += [f"{group}.{c}" for c in "RGB"]
     names += [f"normal.{c}" for c in "XYZ"]
-    for order in orders:
-        names += [f"sh{order}.{c}" for c in "RGB"]
-    return names
+    return names + basis_channel_names(basis_order)
 
 
 def exitant_coefficients(sh: SHCoefficients) -> np.ndarray:
@@ -92,53 +98,24 @@ def _define_class():
     import mitsuba as mi
 
     class ShrefReferenceIntegrator(mi.SamplingIntegrator):
-        """Shadowed, unshadowed, normal and SH channels from one set of samples.
+        """Shadowed, unshadowed, normal and SH basis channels from one set of samples.
 
-        Plugin parameters: ``orders`` (string, comma-separated SH orders, default "").
-        Call :meth:`set_sh` before rendering when orders are requested.
+        Plugin parameter: ``basis_order`` (integer, default -1 = no basis channels).
         """
 
         def __init__(self, props):
             super().__init__(props)
-            text = props.get("orders", "") if "orders" in props else ""
-            self.orders = sorted({int(t) for t in str(text).split(",") if t.strip()})
-            self.max_order = max(self.orders) if self.orders else -1
-            self._packed = None
-
-        def set_sh(self, sh: SHCoefficients) -> None:
-            """Upload the E/π coefficients and frame of ``sh`` (order >= max(orders))."""
-            if self.max_order < 0:
-                return
-            if sh.order < self.max_order:
-                raise ValueError(f"SH of order {sh.order} cannot give order {self.max_order}")
-            c = exitant_coefficients(sh.truncated(self.max_order))
-            values = np.concatenate([np.asarray(sh.world_to_basis).ravel(), c.ravel()])
-            # One opaque scalar per value: kernel parameters, not literals, so another map
-            # re-uses the compiled kernel (and, unlike gathers, costs nothing per lane).
-            self._packed = [dr.opaque(mi.Float, float(v)) for v in values]
+            order = props.get("basis_order", -1) if "basis_order" in props else -1
+            self.basis_order = int(order)
 
         def aov_names(self):
-            return channel_layout(self.orders)
+            return channel_layout(self.basis_order)
 
-        def _sh_channels(self, n):
-            """List of 3 * len(orders) Floats: Σ_{l<=L} c'_lm Y_lm(F n) per order L."""
-            if self.max_order < 0:
+        def _basis_channels(self, n):
+            """(basis_order+1)² Floats: Y_k(n), shref's basis in the identity frame."""
+            if self.basis_order < 0:
                 return []
-            if self._packed is None:
-                raise RuntimeError("set_sh() must be called before rendering SH orders")
-            f = self._packed[:9]
-            x = f[0] * n.x + f[1] * n.y + f[2] * n.z
-            y = f[3] * n.x + f[4] * n.y + f[5] * n.z
-            z = f[6] * n.x + f[7] * n.y + f[8] * n.z
-            basis = real_sh_drjit(x, y, z, self.max_order)
-            out, acc = [], [mi.Float(0.0), mi.Float(0.0), mi.Float(0.0)]
-            for band in range(self.max_order + 1):  # partial sums: order L = bands 0..L
-                for k in range(band * band, (band + 1) ** 2):
-                    for ch in range(3):
-                        acc[ch] = dr.fma(self._packed[9 + 3 * k + ch], basis[k], acc[ch])
-                if band in self.orders:
-                    out += list(acc)
-            return out
+            return list(real_sh_drjit(n.x, n.y, n.z, self.basis_order))
 
         def sample(self, scene, sampler, ray, medium=None, active=True):
             si = scene.ray_intersect(ray, active)
@@ -194,11 +171,11 @@ def _define_class():
             aovs += [shadowed[i] * shadowed[i] for i in range(3)]
             aovs += [unshadowed[i] * unshadowed[i] for i in range(3)]
             aovs += [dr.select(valid, n[i], 0.0) for i in range(3)]
-            aovs += [dr.select(valid, v, 0.0) for v in self._sh_channels(n)]
+            aovs += [dr.select(valid, v, 0.0) for v in self._basis_channels(n)]
             return shadowed, valid, aovs
 
         def to_string(self):
-            return f"ShrefReferenceIntegrator[orders={self.orders}]"
+            return f"ShrefReferenceIntegrator[basis_order={self.basis_order}]"
 
     return ShrefReferenceIntegrator
 
@@ -215,15 +192,9 @@ def register() -> None:
     _registered.add(variant)
 
 
-def make_integrator(orders: list[int], sh: SHCoefficients | None = None):
-    """A ready ``shref_reference`` integrator for ``orders`` with ``sh`` uploaded."""
+def make_integrator(basis_order: int = -1):
+    """A ready ``shref_reference`` integrator with SH basis channels up to ``basis_order``."""
     import mitsuba as mi
 
     register()
-    integrator = mi.load_dict({"type": INTEGRATOR_NAME,
-                               "orders": ",".join(str(o) for o in orders)})
-    if orders:
-        if sh is None:
-            raise ValueError("SH orders requested but no coefficients given")
-        integrator.set_sh(sh)
-    return integrator
+    return mi.load_dict({"type": INTEGRATOR_NAME, "basis_order": int(basis_order)})

@@ -13,6 +13,14 @@ All channels come from the same camera rays through the ``box`` pixel filter and
 premultiplied by coverage: a sample whose camera ray misses contributes 0. Divide by
 ``mask`` for the mean over the covered part of a pixel; ``mask == 1`` selects pixels
 fully covered by one or more surfaces.
+
+SH images come from **basis moments**: the renderer stores, per pixel, the mean over
+samples of the real SH basis at the shading normal, M_k = <Y_k(n)> (k < (L+1)², shref's
+identity frame). The SH image of any coefficients c is then Σ_k c'_k M_k with c' their
+E/π coefficients in the identity frame (:meth:`ReferenceRender.sh_image`): the same
+box-filtered mean of per-sample reconstructions, for coefficients that need not be known
+when rendering. The render cache therefore keys on the basis order, never on the
+coefficients.
 """
 
 from __future__ import annotations
@@ -31,12 +39,19 @@ import numpy as np
 from .._atomic import atomic_directory
 from ..errors import ShrefInputError
 from ..sh.coefficients import SHCoefficients
-from .integrator import INTEGRATOR_NAME, channel_layout, make_integrator
+from ..sh.rotation import change_frame
+from .integrator import (
+    INTEGRATOR_NAME,
+    basis_channel_names,
+    channel_layout,
+    exitant_coefficients,
+    make_integrator,
+)
 from .scenes import BUILTIN_SCENES, load_scene, resolve_scene
 
 __all__ = ["ReferenceRender", "render_reference", "mitsuba_seed", "FORMAT_ID", "QUANTITY"]
 
-FORMAT_ID = "shref.reference-render/1"
+FORMAT_ID = "shref.reference-render/2"
 
 QUANTITY = ("E/pi: radiance leaving a white Lambertian surface (reflectance 1) lit directly "
             "by the environment map, linear Rec.709 RGB; premultiplied by coverage")
@@ -76,13 +91,18 @@ class ReferenceRender:
     mask
         (H, W): coverage in [0, 1] (fraction of samples hitting a surface).
     sh
-        order -> (H, W, 3): SH reconstruction of E/π of that order at each sample's
-        shading normal, averaged like ``normal``.
+        order -> (H, W, 3) float32: SH reconstruction of E/π of that order, averaged over
+        the samples like ``normal`` (:meth:`sh_image` of the coefficients given to
+        :func:`render_reference`, truncated to the order).
     metadata
         JSON-ready facts: scene, envmap, spp, resolution, seeds, variant, timings, ...
     shadowed_variance, unshadowed_variance
         (2, H, W, 3): per-pixel variance of each render's pixel mean, from per-sample
         second moments, (m2 - m1²)/(spp - 1); NaN when spp == 1.
+    basis
+        (H, W, (L+1)²) float32 or None: basis moments M_k, the mean over both renders'
+        samples of Y_k (:func:`shref.sh.basis.real_sh_drjit`, index l(l+1)+m) at the
+        shading normal in the identity frame (Mitsuba world), premultiplied by coverage.
     """
 
     shadowed: np.ndarray
@@ -93,6 +113,7 @@ class ReferenceRender:
     metadata: dict
     shadowed_variance: np.ndarray | None = None
     unshadowed_variance: np.ndarray | None = None
+    basis: np.ndarray | None = None
 
     @property
     def resolution(self) -> tuple[int, int]:
@@ -103,6 +124,37 @@ class ReferenceRender:
     def orders(self) -> list[int]:
         """SH orders present, ascending."""
         return sorted(self.sh)
+
+    @property
+    def basis_order(self) -> int:
+        """SH order L of the basis moments ((L+1)² channels); -1 when there are none."""
+        if self.basis is None:
+            return -1
+        return math.isqrt(self.basis.shape[-1]) - 1
+
+    def sh_image(self, sh: SHCoefficients) -> np.ndarray:
+        """(H, W, 3) float64 E/π image of coefficients ``sh``, from the basis moments.
+
+        ``sh`` may be of any quantity (radiance, irradiance, exitant) and any
+        ``world_to_basis``; its order must be <= :attr:`basis_order`. The value is
+        Σ_k c'_k M_k over the first (sh.order+1)² moments, c' the E/π coefficients moved
+        to the identity frame: the box-filtered mean over the pixel's samples of
+        ``sh.irradiance(n, divide_by_pi=True)``, premultiplied by coverage.
+
+        Raises
+        ------
+        ShrefInputError
+            No basis moments, or ``sh.order`` above :attr:`basis_order`.
+        """
+        if sh.order > self.basis_order:
+            have = "no basis moments" if self.basis is None else \
+                f"basis moments of order {self.basis_order}"
+            raise ShrefInputError(
+                f"the render has {have}; SH of order {sh.order} needs basis_order >= "
+                f"{sh.order} (render with render_reference(..., basis_order={sh.order}))")
+        c = change_frame(exitant_coefficients(sh), sh.world_to_basis)
+        moments = np.asarray(self.basis[..., : c.shape[0]], dtype=np.float64)
+        return moments @ c
 
     # -- files ---------------------------------------------------------------------------
     def _channels(self) -> dict[str, np.ndarray]:
@@ -123,6 +175,9 @@ class ReferenceRender:
         out["mask.Y"] = np.ascontiguousarray(self.mask, dtype=np.float32)
         for order in self.orders:
             put(f"sh{order}", self.sh[order], "RGB")
+        if self.basis is not None:
+            for k, name in enumerate(basis_channel_names(self.basis_order)):
+                out[name] = np.ascontiguousarray(self.basis[..., k], dtype=np.float32)
         return out
 
     def save(self, directory: str | PathLike) -> Path:
@@ -130,7 +185,8 @@ class ReferenceRender:
 
         The EXR's channels are ``shadowed_a.R`` ... (render a), ``shadowed_b.*`` (render
         b), ``unshadowed_a/b.*``, ``shadowed_var_a/b.*``, ``unshadowed_var_a/b.*``,
-        ``normal.X/Y/Z``, ``mask.Y`` and ``sh<L>.R/G/B``; its header attribute
+        ``normal.X/Y/Z``, ``mask.Y``, ``sh<L>.R/G/B`` and the basis moments
+        ``basis.0000`` ... ``basis.<(L+1)²-1>``; its header attribute
         ``shref_metadata`` holds the metadata JSON too. The directory is replaced whole.
         """
         import OpenEXR
@@ -187,11 +243,25 @@ class ReferenceRender:
         orders = sorted(int(k[2:].split(".")[0]) for k in channels
                         if k.startswith("sh") and k.endswith(".R") and k[2:-2].isdigit())
         return cls(
+            basis=_load_basis(channels, exr),
             shadowed=pair("shadowed"), unshadowed=pair("unshadowed"),
             normal=get("normal", "XYZ"), mask=channels["mask.Y"],
             sh={o: get(f"sh{o}", "RGB") for o in orders}, metadata=meta,
             shadowed_variance=pair("shadowed_var", optional=True),
             unshadowed_variance=pair("unshadowed_var", optional=True))
+
+
+def _load_basis(channels: dict, exr: Path) -> np.ndarray | None:
+    """The (H, W, K) moments from channels ``basis.0000`` ...; None if there are none."""
+    count = sum(1 for k in channels if k.startswith("basis."))
+    if count == 0:
+        return None
+    order = math.isqrt(count) - 1
+    names = basis_channel_names(order)
+    if len(names) != count or not all(n in channels for n in names):
+        raise ShrefInputError(f"EXR has {count} basis.* channels, not basis.0000 ... "
+                              f"basis.{(order + 1) ** 2 - 1:04d} of one SH order", exr)
+    return np.stack([channels[n] for n in names], axis=-1)
 
 
 def _json_default(value):
@@ -247,10 +317,33 @@ def _render_run(scene, integrator, passes: list[int], seed: int, run: int, names
     return {name: mean[..., i] for i, name in enumerate(names)}
 
 
-def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *,
-                     orders: Iterable[int] = (), spp: int = 64,
-                     resolution: tuple[int, int] | None = None, seed: int = 0,
-                     cache: bool = True, progress: bool = True) -> ReferenceRender:
+def _check_basis_order(basis_order, orders: list[int]) -> int:
+    if basis_order is None:
+        return orders[-1] if orders else -1
+    basis_order = _check_int("basis_order", basis_order, -1)
+    if orders and basis_order < orders[-1]:
+        raise ShrefInputError(f"basis_order {basis_order} cannot give SH order {orders[-1]}; "
+                              f"use basis_order >= {orders[-1]} (or leave it out)")
+    return basis_order
+
+
+def _with_sh(render: ReferenceRender, sh: SHCoefficients | None,
+             orders: list[int]) -> ReferenceRender:
+    """``render`` with the SH images of ``sh.truncated(L)`` for L in ``orders`` attached."""
+    images = {o: np.ascontiguousarray(render.sh_image(sh.truncated(o)), dtype=np.float32)
+              for o in orders}
+    metadata = {**render.metadata, "orders": orders, "sh": None if sh is None else {
+        "order": sh.order, "quantity": sh.quantity,
+        "world_to_basis": np.asarray(sh.world_to_basis).tolist(),
+        "provenance": sh.provenance}}
+    return dataclasses.replace(render, sh=images, metadata=metadata)
+
+
+def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None = None, *,
+                     orders: Iterable[int] = (), basis_order: int | None = None,
+                     spp: int = 64, resolution: tuple[int, int] | None = None,
+                     seed: int = 0, cache: bool = True,
+                     progress: bool = True) -> ReferenceRender:
     """Render the reference channels of ``scene`` under ``envmap``: two independent seeds.
 
     Parameters
@@ -263,8 +356,13 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *
     sh
         Coefficients of order >= max(orders) (radiance, irradiance or exitant; any
         ``world_to_basis``); order L uses ``sh.truncated(L)``. May be None if no orders.
+        They are not rendered: their images come from the basis moments
+        (:meth:`ReferenceRender.sh_image`), so they never affect the cache key.
     orders
-        SH orders whose reconstruction channels to produce.
+        SH orders whose images to put in ``ReferenceRender.sh``.
+    basis_order
+        SH order L of the basis moments to render ((L+1)² channels; -1: none). Default
+        max(orders), or -1 without orders. Must be >= max(orders).
     spp
         Samples per pixel of *each* of the two renders.
     resolution
@@ -272,7 +370,8 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *
     seed
         User seed in [0, 2^19); the renders use :func:`mitsuba_seed` (seed, 0|1, pass).
     cache
-        Reuse / store the result in the render cache (:mod:`shref.reference.cache`).
+        Reuse / store the result in the render cache (:mod:`shref.reference.cache`); the
+        key holds ``basis_order`` but not ``sh``, so other coefficients reuse an entry.
     progress
         tqdm progress bar on stderr (shown only when stderr is a terminal).
 
@@ -283,15 +382,16 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *
     Raises
     ------
     ShrefInputError
-        Bad scene file, scene with no visible object, bad orders/spp/resolution/seed.
+        Bad scene file, scene with no visible object, bad orders/basis_order/spp/
+        resolution/seed.
     """
-    from .. import __version__
     from .._backend import select_variant
 
     variant = select_variant()
     spp = _check_int("spp", spp, 1)
     seed = _check_int("seed", seed, 0, _MAX_SEED)
     orders = _check_orders(orders, sh)
+    basis_order = _check_basis_order(basis_order, orders)
     if resolution is not None:
         if len(tuple(resolution)) != 2:
             raise ShrefInputError(f"resolution must be (width, height), got {resolution!r}")
@@ -304,16 +404,33 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *
         from .cache import RenderCache, render_key
 
         store = RenderCache()
-        key = render_key(path, envmap, sh, orders=orders, spp=spp, resolution=resolution,
-                         seed=seed, variant=variant)
+        key = render_key(path, envmap, basis_order=basis_order, spp=spp,
+                         resolution=resolution, seed=seed, variant=variant)
         hit = store.get(key)
         if hit is not None:
-            return hit
+            return _with_sh(hit, sh, orders)
+
+    result = _render_moments(scene, path, envmap, basis_order=basis_order, spp=spp,
+                             resolution=resolution, seed=seed, variant=variant,
+                             progress=progress)
+    if cache:
+        try:
+            store.put(key, result)
+        except OSError as exc:  # a read-only or full cache must not lose the render
+            print(f"shref: could not store the render in the cache {store.root}: {exc}",
+                  file=sys.stderr)
+    return _with_sh(result, sh, orders)
+
+
+def _render_moments(scene, path: Path, envmap, *, basis_order: int, spp: int, resolution,
+                    seed: int, variant: str, progress: bool) -> ReferenceRender:
+    """The two renders with basis moments, no SH images (what the cache stores)."""
+    from .. import __version__
 
     mi_scene = load_scene(path, envmap, resolution=resolution)
     width, height = (int(v) for v in mi_scene.sensors()[0].film().size())
-    integrator = make_integrator(orders, sh)
-    names = ["R", "G", "B", "A"] + channel_layout(orders)
+    integrator = make_integrator(basis_order)
+    names = ["R", "G", "B", "A"] + channel_layout(basis_order)
     passes = _split_passes(spp, width * height)
 
     from tqdm import tqdm
@@ -348,8 +465,9 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *
     unshadowed = f32([rgb(ch, "unshadowed.") for ch in runs])
     normal = f32(0.5 * (rgb(runs[0], "normal.", "XYZ") + rgb(runs[1], "normal.", "XYZ")))
     mask = f32(0.5 * (runs[0]["A"] + runs[1]["A"]))
-    sh_images = {o: f32(0.5 * (rgb(runs[0], f"sh{o}.") + rgb(runs[1], f"sh{o}.")))
-                 for o in orders}
+    basis_names = basis_channel_names(basis_order)
+    basis = f32(np.stack([0.5 * (runs[0][n] + runs[1][n]) for n in basis_names], axis=-1)) \
+        if basis_names else None
     scene_name = str(scene) if str(scene) in BUILTIN_SCENES else None
     metadata = {
         "quantity": QUANTITY,
@@ -361,11 +479,7 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *
         "seed": seed,
         "seeds": [[mitsuba_seed(seed, run, p) for p in range(len(passes))] for run in (0, 1)],
         "passes_spp": passes,
-        "orders": orders,
-        "sh": None if sh is None else {
-            "order": sh.order, "quantity": sh.quantity,
-            "world_to_basis": np.asarray(sh.world_to_basis).tolist(),
-            "provenance": sh.provenance},
+        "basis_order": basis_order,
         "integrator": INTEGRATOR_NAME,
         "pixel_filter": "box",
         "variant": variant,
@@ -377,19 +491,18 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None, *
             "unshadowed": "same samples, no visibility test: E(n)/pi at the shading normal",
             "normal": "shading normal, camera side, world frame, coverage-weighted mean",
             "mask": "coverage: fraction of samples whose camera ray hits a surface",
-            "sh": "order-L SH reconstruction of E/pi at each sample's shading normal",
+            "basis": "basis moments: mean over both renders' samples of the real SH basis "
+                     "Y_k (index l(l+1)+m, identity frame = world) at the shading normal, "
+                     "k < (basis_order+1)^2",
+            "sh": "order-L SH reconstruction of E/pi, sum_k c'_k basis_k with c' the "
+                  "E/pi coefficients in the identity frame (= the mean over the samples "
+                  "of the reconstruction at each sample's shading normal)",
             "variance": "per-render variance of the pixel mean, (m2 - m1^2)/(spp - 1)",
         },
     }
-    result = ReferenceRender(
-        shadowed=shadowed, unshadowed=unshadowed, normal=normal, mask=mask, sh=sh_images,
+    return ReferenceRender(
+        shadowed=shadowed, unshadowed=unshadowed, normal=normal, mask=mask, sh={},
         metadata=metadata,
         shadowed_variance=f32([variance(ch, "shadowed") for ch in runs]),
-        unshadowed_variance=f32([variance(ch, "unshadowed") for ch in runs]))
-    if cache:
-        try:
-            store.put(key, result)
-        except OSError as exc:  # a read-only or full cache must not lose the render
-            print(f"shref: could not store the render in the cache {store.root}: {exc}",
-                  file=sys.stderr)
-    return result
+        unshadowed_variance=f32([variance(ch, "unshadowed") for ch in runs]),
+        basis=basis)

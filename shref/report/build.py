@@ -5,8 +5,10 @@ Pipeline (one direction): the environment map is projected with :func:`shref.pro
 coefficients are the exact integrals of the very function in the reference (for an
 analytic map this is its sampled lat-long, not the formula) — at the highest requested
 order; :func:`shref.reference.render.render_reference` renders two seeds of the shadowed
-and unshadowed reference and the SH reconstruction of every order with the same camera
-rays; :mod:`shref.report.metrics` measures; the files are built in a staging directory
+and unshadowed reference and the SH basis moments with the same camera rays, from which
+every order's SH image is exact (a windowed order uses its own window's coefficients,
+:meth:`~shref.reference.render.ReferenceRender.sh_image`); :mod:`shref.report.metrics`
+measures; the files are built in a staging directory
 (:func:`shref._atomic.atomic_directory`) that replaces ``output_dir`` only when complete,
 so a failed run leaves no half-written report and keeps the previous one.
 
@@ -37,7 +39,7 @@ from ..errors import ShrefInputError
 from . import metrics as M
 
 __all__ = ["Report", "build_report", "write_report", "load_schema", "validate_metrics",
-           "sh_images_at_normals", "METRICS_FORMAT"]
+           "METRICS_FORMAT"]
 
 METRICS_FORMAT = "shref.metrics/1"
 
@@ -118,8 +120,9 @@ def build_report(scene, envmap, *, orders, spp: int, resolution, window=None, ou
         ``(width, height)`` in pixels.
     window
         Optional window against ringing (see :func:`shref.project`): order L is then
-        ``project(..., L, window=window)``, evaluated at the rendered pixel normals
-        (:func:`sh_images_at_normals`), since a window depends on its order.
+        ``project(..., L, window=window)`` (a window depends on its order), its image
+        computed exactly from the render's basis moments
+        (:meth:`~shref.reference.render.ReferenceRender.sh_image`).
     output_dir
         Report directory; replaced whole on success, untouched on failure.
     progress
@@ -163,41 +166,23 @@ def build_report(scene, envmap, *, orders, spp: int, resolution, window=None, ou
         from ..reference.render import render_reference
 
         # A window depends on the order it is designed for, so windowed order L is not a
-        # truncation of windowed order max(orders): those images are evaluated here, at
-        # the rendered normals, and the renderer draws no SH channels.
+        # truncation of windowed order max(orders): each order's image is computed from
+        # the basis moments with its own coefficients (exact, same pixel filtering).
         render = render_reference(scene, envmap, None if window else sh,
-                                  orders=[] if window else orders, spp=int(spp),
-                                  resolution=(w, h), seed=seed, cache=cache,
+                                  orders=[] if window else orders, basis_order=orders[-1],
+                                  spp=int(spp), resolution=(w, h), seed=seed, cache=cache,
                                   progress=progress)
         if window:
-            render = dataclasses.replace(render, sh=sh_images_at_normals(by_order, render))
+            images = {L: np.ascontiguousarray(render.sh_image(c), dtype=np.float32)
+                      for L, c in by_order.items()}
+            render = dataclasses.replace(render, sh=images,
+                                         metadata={**render.metadata, "orders": orders})
         bar.update()
     t2 = time.perf_counter()
     timing = {"project_s": t1 - t0, "render_s": t2 - t1}
     return write_report(render, sh, envmap, scene=scene, orders=orders, spp=int(spp),
                         window=window, output_dir=output_dir, timing=timing,
                         tolerance=tolerance, started=t0)
-
-
-def sh_images_at_normals(by_order: dict, render) -> dict:
-    """E/π images of each order's coefficients at the render's pixel normals.
-
-    The pixel normal is the renderer's coverage-weighted mean shading normal, normalised;
-    the SH channel the renderer draws averages E/π over the samples' normals instead, which
-    differs by the second order of the normals' spread inside a pixel. Uncovered pixels
-    are 0 and partly covered ones are scaled by coverage, as the renderer's channels are.
-    """
-    normal = np.asarray(render.normal, np.float64)
-    mask = np.asarray(render.mask, np.float64)
-    hit = mask > 0
-    n = normal[hit]
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-    out = {}
-    for L, coeffs in by_order.items():
-        img = np.zeros(normal.shape, np.float32)
-        img[hit] = coeffs.irradiance(n, divide_by_pi=True) * mask[hit][:, None]
-        out[L] = img
-    return out
 
 
 def _umask() -> int:
