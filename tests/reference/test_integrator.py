@@ -7,8 +7,9 @@ import pytest
 
 import shref
 from shref.envmap import load_envmap
-from shref.reference import load_scene, make_integrator, render_reference
-from shref.reference.integrator import channel_layout
+from shref.reference import ReferenceRender, load_scene, make_integrator, render_reference
+from shref.reference.integrator import basis_channel_names, channel_layout
+from shref.sh.basis import real_sh
 from shref.sh.coefficients import SHCoefficients
 
 from ._helpers import brute_force_exitant, scene_variant, sun_map
@@ -16,14 +17,14 @@ from ._helpers import brute_force_exitant, scene_variant, sun_map
 pytestmark = pytest.mark.usefixtures("llvm_variant")
 
 
-def _render_once(scene, envmap, sh, orders, spp, seed, resolution):
+def _render_once(scene, envmap, basis_order, spp, seed, resolution):
     """One Mitsuba render with shref_reference: dict channel -> (H, W) array."""
     import mitsuba as mi
 
     mi_scene = load_scene(scene, envmap, resolution=resolution)
-    image = np.array(mi.render(mi_scene, integrator=make_integrator(orders, sh), spp=spp,
+    image = np.array(mi.render(mi_scene, integrator=make_integrator(basis_order), spp=spp,
                                seed=seed))
-    names = ["R", "G", "B", "A"] + channel_layout(orders)
+    names = ["R", "G", "B", "A"] + channel_layout(basis_order)
     assert image.shape[-1] == len(names)
     return {n: image[..., i] for i, n in enumerate(names)}, mi_scene
 
@@ -69,7 +70,7 @@ def test_shadowed_equals_direct_same_seed():
     import mitsuba as mi
 
     env = sun_map()
-    ch, scene = _render_once("occlusion", env, None, [], spp=4, seed=7, resolution=(40, 30))
+    ch, scene = _render_once("occlusion", env, -1, spp=4, seed=7, resolution=(40, 30))
     direct = mi.load_dict({"type": "direct", "hide_emitters": True})
     ref = np.array(mi.render(scene, integrator=direct, spp=4, seed=7))
     ours = _rgb(ch, "")
@@ -85,7 +86,7 @@ def test_shadowed_matches_direct_independent_seeds():
 
     env = sun_map()
     spp = 32
-    ch, scene = _render_once("occlusion", env, None, [], spp=spp, seed=1, resolution=(40, 30))
+    ch, scene = _render_once("occlusion", env, -1, spp=spp, seed=1, resolution=(40, 30))
     direct = mi.load_dict({"type": "direct", "hide_emitters": True})
     ref = np.array(mi.render(scene, integrator=direct, spp=spp, seed=12345))[..., :3]
     ours = _rgb(ch, "")
@@ -141,47 +142,64 @@ def test_unshadowed_matches_brute_force(tmp_path, view):
     assert abs(z.mean()) < 4.0 / np.sqrt(z.size), z.mean()
 
 
-def test_sh_channel_equals_irradiance_at_normals():
-    """1 spp: each pixel is one sample, so SH channel = sh.irradiance(n)/π exactly (f32)."""
+def test_basis_channels_are_real_sh_at_normals():
+    """1 spp: each pixel is one sample, so basis channel k = Y_k(n) (numpy real_sh)."""
+    env = sun_map()
+    ch, _ = _render_once("torus", env, 6, spp=1, seed=0, resolution=(48, 36))
+    hit = ch["A"] == 1
+    assert hit.sum() > 300
+    n = _rgb(ch, "normal.", "XYZ")[hit].astype(np.float64)
+    got = np.stack([ch[name] for name in basis_channel_names(6)], axis=-1)
+    # the float32 Dr.Jit recurrence vs float64 numpy at the same (float32) normal:
+    # |Y_k| <= sqrt((2l+1)/4π) < 1.03 at l = 6, so 1e-5 absolute is ~30 float32 ulps
+    np.testing.assert_allclose(got[hit], real_sh(n, 6), atol=1e-5)
+    assert np.all(got[~hit] == 0)
+
+
+def _one_sample_render(scene, envmap, basis_order, resolution):
+    """A ReferenceRender of ONE 1-spp Mitsuba render (render_reference averages two
+    seeds, so two samples): every pixel's moments are the basis at one sample's normal."""
+    ch, _ = _render_once(scene, envmap, basis_order, spp=1, seed=0, resolution=resolution)
+    rgb = np.stack([_rgb(ch, "")] * 2)
+    return ReferenceRender(
+        shadowed=rgb, unshadowed=rgb, normal=_rgb(ch, "normal.", "XYZ"), mask=ch["A"],
+        sh={}, metadata={},
+        basis=np.stack([ch[name] for name in basis_channel_names(basis_order)], axis=-1))
+
+
+def test_sh_image_equals_irradiance_at_normals():
+    """1 spp: each pixel is one sample, so sh_image(sh.truncated(L)) equals
+    sh.truncated(L).irradiance(n)/π at the sample's normal (non-identity frame)."""
     env = sun_map()
     rot = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # a frame change
     base = shref.project(env, 6)
     sh = SHCoefficients(base.coefficients, world_to_basis=rot)
-    orders = [1, 2, 6]
-    ch, _ = _render_once("torus", env, sh, orders, spp=1, seed=0, resolution=(48, 36))
-    hit = ch["A"] == 1
+    r = _one_sample_render("torus", env, 6, (48, 36))
+    hit = r.mask == 1
     assert hit.sum() > 300
-    n = _rgb(ch, "normal.", "XYZ")[hit].astype(np.float64)
+    n = r.normal[hit].astype(np.float64)
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-5)
-    for order in orders:
+    for order in (1, 2, 6):
         expected = sh.truncated(order).irradiance(n, divide_by_pi=True)
-        got = _rgb(ch, f"sh{order}.")[hit]
+        got = r.sh_image(sh.truncated(order))[hit]
         # float32 basis recurrence and normals: errors ~1e-6 of the map's mean E/π.
         np.testing.assert_allclose(got, expected, atol=2e-5 * np.abs(expected).max())
-    assert np.all(_rgb(ch, "sh6.")[~hit] == 0)
+    assert np.all(r.sh_image(sh)[~hit] == 0)
 
 
-def test_sh_coefficients_do_not_recompile():
-    """A new map re-uses the compiled kernels: coefficients are kernel parameters."""
-    import drjit as dr
-    import mitsuba as mi
-
+def test_sh_image_of_a_windowed_projection_equals_per_sample_evaluation():
+    """A windowed projection (not a truncation of anything rendered) at 1 spp:
+    sh_image = the windowed coefficients' E/π at each sample's normal."""
     env = sun_map()
-    scene = load_scene("sphere", env, resolution=(16, 16))
-    integ = make_integrator([2], shref.project(env, 2))
-
-    def kernel_hashes():
-        with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
-            dr.kernel_history()  # clears the history
-            mi.render(scene, integrator=integ, spp=1)
-            return sorted(str(k["hash"]) for k in dr.kernel_history()
-                          if k.get("type") == dr.KernelType.JIT)
-
-    mi.render(scene, integrator=integ, spp=1)  # one-off set-up kernels
-    first = kernel_hashes()
-    integ.set_sh(shref.project(load_envmap("builtin:polynomial"), 2))
-    second = kernel_hashes()
-    assert first and first == second
+    sh = shref.project(env, 5, window="lanczos")
+    assert sh.provenance.get("window") is not None
+    r = _one_sample_render("torus", env, 8, (40, 30))
+    hit = r.mask == 1
+    n = r.normal[hit].astype(np.float64)
+    expected = sh.irradiance(n, divide_by_pi=True)
+    # float32 moments and normals, as above
+    np.testing.assert_allclose(r.sh_image(sh)[hit], expected,
+                               atol=2e-5 * np.abs(expected).max())
 
 
 @pytest.mark.shared_data

@@ -15,6 +15,7 @@ from shref.envmap import load_envmap
 from shref.errors import ShrefInputError
 from shref.reference import ReferenceRender, RenderCache, render_reference
 from shref.reference.scenes import SCENE_DIR, prepare_scene_xml
+from shref.sh.basis import real_sh
 
 from ._helpers import scene_variant, sun_map
 
@@ -36,7 +37,8 @@ def _assert_same(a: ReferenceRender, b: ReferenceRender):
     for name in ("shadowed", "unshadowed", "normal", "mask", "shadowed_variance",
                  "unshadowed_variance"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
-    assert a.orders == b.orders
+    assert a.orders == b.orders and a.basis_order == b.basis_order
+    np.testing.assert_array_equal(a.basis, b.basis, err_msg="basis")
     for o in a.orders:
         np.testing.assert_array_equal(a.sh[o], b.sh[o])
 
@@ -48,6 +50,8 @@ def test_shapes_metadata_and_seeds(poly):
     assert r.unshadowed.shape == (2, 16, 24, 3)
     assert r.normal.shape == (16, 24, 3) and r.mask.shape == (16, 24)
     assert r.orders == [0, 2, 4] and r.sh[2].shape == (16, 24, 3)
+    assert r.basis_order == 4 and r.basis.shape == (16, 24, 25) and r.basis.dtype == np.float32
+    assert r.sh[2].dtype == np.float32 and r.sh_image(sh).dtype == np.float64
     assert 0 <= r.mask.min() and r.mask.max() == 1
     # The two renders are independent: same pixels, different noise.
     assert not np.array_equal(r.shadowed[0], r.shadowed[1])
@@ -90,7 +94,9 @@ def test_save_load_roundtrip(poly, tmp_path):
     import OpenEXR
 
     f = OpenEXR.File(str(out / "render.exr"), separate_channels=True)
-    assert "shadowed_a.R" in f.channels() and "sh4.B" in f.channels()
+    names = set(f.channels())
+    assert {"shadowed_a.R", "sh4.B", "basis.0000", "basis.0024"} <= names
+    assert "basis.0025" not in names
     assert json.loads(f.header()["shref_metadata"])["spp"] == 4
 
 
@@ -108,13 +114,15 @@ def test_cache_hit_miss_and_corruption(poly, tmp_path, capsys):
     hit = _small("sphere", env, sh)
     assert hit.metadata["cache"]["hit"] is True
     _assert_same(first, hit)
-    # Any change of input is a miss: spp, orders, coefficients, map, seed.
+    # Any change of input is a miss: spp, basis order (here from the orders), map, seed.
     _small("sphere", env, sh, spp=5)
     _small("sphere", env, sh, orders=[0, 2])
-    _small("sphere", env, shref.project(sun_map(), 4))
     _small("sphere", sun_map(), sh)
     _small("sphere", env, sh, seed=3)
-    assert len(list(root.iterdir())) == 6
+    assert len(list(root.iterdir())) == 5
+    # Other coefficients are not: the render stores basis moments (next test).
+    assert _small("sphere", env, shref.project(sun_map(), 4)).metadata["cache"]["hit"]
+    assert len(list(root.iterdir())) == 5
     # Corrupt the stored EXR: reported, ignored, re-rendered and stored afresh.
     entry = entries[0]
     exr = entry / "render.exr"
@@ -127,6 +135,76 @@ def test_cache_hit_miss_and_corruption(poly, tmp_path, capsys):
     assert "cache" not in again.metadata
     _assert_same(first, again)
     assert _small("sphere", env, sh).metadata["cache"]["hit"] is True
+
+
+def test_cache_hit_with_other_coefficients_does_not_render(poly, monkeypatch):
+    """A cached render serves any coefficients up to its basis order without calling
+    mi.render, and their images equal those of a fresh (uncached) render."""
+    import mitsuba as mi
+
+    env, sh = poly
+    other = shref.project(sun_map(), 6, window="hann")  # another map, order, window
+    rot = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    framed = shref.SHCoefficients(sh.coefficients, "irradiance", world_to_basis=rot)
+    _small("sphere", env, sh, basis_order=6)
+    calls = []
+    real_render = mi.render
+
+    def counting_render(*args, **kwargs):
+        calls.append(1)
+        return real_render(*args, **kwargs)
+
+    monkeypatch.setattr(mi, "render", counting_render)
+    for coeffs, orders in ((other, [1, 6]), (framed, [0, 4]), (None, [])):
+        hit = _small("sphere", env, coeffs, orders=orders, basis_order=6)
+        assert hit.metadata["cache"]["hit"] and not calls
+        fresh = _small("sphere", env, coeffs, orders=orders, basis_order=6, cache=False)
+        assert calls  # the uncached one did render
+        calls.clear()
+        _assert_same(hit, fresh)
+        assert hit.metadata["orders"] == orders
+    assert hit.metadata["sh"] is None and fresh.metadata["sh"] is None
+
+
+def test_sh_image_is_frame_independent(poly):
+    """Coefficients of one function in a rotated frame F (fitted by least squares on
+    Y(F d), independent of shref.sh.rotation) give the same image as in the identity
+    frame."""
+    env = sun_map()
+    base = shref.project(env, 6)
+    rng = np.random.default_rng(5)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    d = rng.normal(size=(2000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    fitted, *_ = np.linalg.lstsq(real_sh(d @ q.T, 6), base.evaluate(d), rcond=None)
+    framed = shref.SHCoefficients(fitted, "radiance", world_to_basis=q)
+    np.testing.assert_allclose(framed.evaluate(d), base.evaluate(d), atol=1e-10)  # the fit
+    r = _small("sphere", env, None, orders=[], basis_order=6, cache=False)
+    a, b = r.sh_image(base), r.sh_image(framed)
+    assert np.abs(a).max() > 0.1
+    # both are sums of the same float32 moments with float64 coefficients that agree to
+    # the fit's ~1e-12: the images agree to float64 round-off of the sums
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * np.abs(a).max())
+    # truncation in the rotated frame is truncation in the identity frame (bands rotate
+    # among themselves)
+    np.testing.assert_allclose(r.sh_image(framed.truncated(3)),
+                               r.sh_image(base.truncated(3)), atol=1e-9 * np.abs(a).max())
+
+
+def test_sh_image_needs_the_basis_order(poly):
+    env, sh = poly
+    r = _small("sphere", env, None, orders=[], basis_order=2, cache=False)
+    assert r.basis_order == 2
+    np.testing.assert_array_equal(r.sh_image(sh.truncated(2)),
+                                  r.sh_image(sh.truncated(2)))
+    with pytest.raises(ShrefInputError, match="basis_order >= 4"):
+        r.sh_image(sh)
+    none = _small("sphere", env, None, orders=[], cache=False)
+    assert none.basis is None and none.basis_order == -1
+    with pytest.raises(ShrefInputError, match="no basis moments"):
+        none.sh_image(sh.truncated(0))
+    with pytest.raises(ShrefInputError, match="basis_order 2 cannot give SH order 4"):
+        _small("sphere", env, sh, basis_order=2)
 
 
 def test_cache_key_follows_mesh_bytes(poly, tmp_path):
