@@ -146,27 +146,28 @@ def test_small_sun_terminator_error_and_ringing(constant_render, llvm_variant):
     assert np.all(np.diff(rmse) < 0), rmse
 
 
-def test_sh_at_pixel_normals_matches_the_rendered_sh_channel(constant_render, llvm_variant):
-    """numpy SH at the pixel normals (the windowed path) agrees with the renderer's
-    Dr.Jit SH channel: two implementations of the basis, float32 vs float64."""
-    from shref.report.build import sh_images_at_normals
-
+def test_sh_at_pixel_normals_matches_the_rendered_sh_image(constant_render, llvm_variant):
+    """numpy SH at the pixel normals agrees with the SH image from the renderer's Dr.Jit
+    basis moments: two implementations of the basis, float32 vs float64."""
     env = polynomial_map()
     sh = shref.project(env.to_latlong(), 4)
     r = _render(env, [1, 4], spp=4, n=32)
-    cpu = sh_images_at_normals({L: sh.truncated(L) for L in (1, 4)}, r)
     sel = metrics.covered(r.mask)
+    n = r.normal[sel].astype(np.float64)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
     for L in (1, 4):
-        # the channel averages E/π over each sample's normal, this evaluates it at the
+        cpu = sh.truncated(L).irradiance(n, divide_by_pi=True)
+        # the image averages E/π over each sample's normal, this evaluates it at the
         # mean normal: they differ by the normals' second moment inside a pixel (a pixel
         # spans ~0.1 rad of normal on this 32-pixel image: ~1e-3 of E's curvature;
         # measured 1.3e-3 at most), so 2e-3 relative
-        np.testing.assert_allclose(cpu[L][sel], r.sh[L][sel], rtol=2e-3)
+        np.testing.assert_allclose(cpu, r.sh[L][sel], rtol=2e-3)
 
 
 def test_windowed_report_uses_each_orders_own_window(tmp_path, monkeypatch, llvm_variant):
-    """With a window, order L is project(L, window) evaluated at the normals, not a
-    truncation of the top order. A stand-in window module scales band l by 1/(1 + l/L)."""
+    """With a window, order L's image is that of project(L, window) from the render's
+    basis moments, not a truncation of the top order. A stand-in window module scales
+    band l by 1/(1 + l/L)."""
     import sys
     import types
 
@@ -187,13 +188,25 @@ def test_windowed_report_uses_each_orders_own_window(tmp_path, monkeypatch, llvm
                        window="test", output_dir=tmp_path / "w", progress=False, cache=False)
     from shref.envmap.imageio import read_image
 
-    normal = read_image(rep.files["exr/normal"]).pixels.astype(np.float64)
+    # the same render (same seeds) with its basis moments
+    r = render_module.render_reference("sphere", env, basis_order=2, spp=4,
+                                       resolution=(24, 24), cache=False, progress=False)
     cover = read_image(rep.files["exr/coverage"]).pixels[..., 0]
+    np.testing.assert_array_equal(cover, r.mask)
     sel = metrics.covered(cover)
-    n = normal[sel] / np.linalg.norm(normal[sel], axis=1, keepdims=True)
+    normal = r.normal[sel].astype(np.float64)
+    n = normal / np.linalg.norm(normal, axis=1, keepdims=True)
     for L in (1, 2):
-        want = apply_window(shref.project(env.to_latlong(), L), "test").irradiance(
-            n, divide_by_pi=True)
-        got = read_image(rep.files[f"exr/sh_L{L}"]).pixels[sel]
-        np.testing.assert_allclose(got, want, rtol=1e-6)  # float32 storage
+        windowed = apply_window(shref.project(env.to_latlong(), L), "test")
+        got = read_image(rep.files[f"exr/sh_L{L}"]).pixels
+        # exactly the moments' image, rounded to float32 for storage
+        np.testing.assert_array_equal(got, r.sh_image(windowed).astype(np.float32))
+        # and not the truncation of the top order's window (the window differs by order)
+        if L < 2:
+            top = apply_window(shref.project(env.to_latlong(), 2), "test").truncated(L)
+            assert np.abs(got[sel] - r.sh_image(top)[sel]).max() > 1e-3
+        # independent check: numpy SH at the pixel normals, to the footprint's 2e-3
+        # (see test_sh_at_pixel_normals_matches_the_rendered_sh_image)
+        np.testing.assert_allclose(got[sel], windowed.irradiance(n, divide_by_pi=True),
+                                   rtol=2e-3)
     assert rep.metrics["projection"]["window"] == "test"
