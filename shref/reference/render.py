@@ -304,17 +304,30 @@ def _split_passes(spp: int, pixels: int) -> list[int]:
 
 
 def _render_run(scene, integrator, passes: list[int], seed: int, run: int, names, bar):
-    """Sum over passes of spp_i x developed channels -> dict name -> (H, W) float64 mean."""
+    """spp-weighted mean over passes of the developed channels.
+
+    Returns dict name -> (H, W) float64 for the first ``len(names)`` channels, and the
+    (H, W, K) basis moments after them (None if K = 0): float32 from a single pass (the
+    film's own values, so no float64 copy of the (L+1)² channels), float64 from several.
+    """
     import mitsuba as mi
 
-    total = None
+    count = len(names)
+    total = basis = None
     for p, spp in enumerate(passes):
-        image = np.array(mi.render(scene, integrator=integrator, spp=spp,
-                                   seed=mitsuba_seed(seed, run, p)), dtype=np.float64)
-        total = spp * image if total is None else total + spp * image
+        image = np.asarray(mi.render(scene, integrator=integrator, spp=spp,
+                                     seed=mitsuba_seed(seed, run, p)))
+        head = spp * image[..., :count].astype(np.float64)
+        total = head if total is None else total + head
+        if image.shape[-1] > count:
+            tail = image[..., count:] if len(passes) == 1 else \
+                spp * image[..., count:].astype(np.float64)
+            basis = tail if basis is None else basis + tail
         bar.update(1)
     mean = total / sum(passes)
-    return {name: mean[..., i] for i, name in enumerate(names)}
+    if basis is not None and len(passes) > 1:
+        basis /= sum(passes)
+    return {name: mean[..., i] for i, name in enumerate(names)}, basis
 
 
 def _check_basis_order(basis_order, orders: list[int]) -> int:
@@ -430,22 +443,24 @@ def _render_moments(scene, path: Path, envmap, *, basis_order: int, spp: int, re
     mi_scene = load_scene(path, envmap, resolution=resolution)
     width, height = (int(v) for v in mi_scene.sensors()[0].film().size())
     integrator = make_integrator(basis_order)
-    names = ["R", "G", "B", "A"] + channel_layout(basis_order)
+    names = ["R", "G", "B", "A"] + channel_layout(-1)  # the basis channels come after
     passes = _split_passes(spp, width * height)
 
     from tqdm import tqdm
 
     start = time.perf_counter()
-    runs = []
+    runs, moment_runs = [], []
     with tqdm(total=2 * len(passes), desc=f"render {path.name} {spp} spp x 2", unit="pass",
               file=sys.stderr, disable=not progress or not sys.stderr.isatty(),
               leave=False) as bar:
         for run in (0, 1):
-            channels = _render_run(mi_scene, integrator, passes, seed, run, names, bar)
+            channels, moments = _render_run(mi_scene, integrator, passes, seed, run, names,
+                                            bar)
             if run == 0 and not np.any(channels["A"] > 0):
                 raise ShrefInputError("no object is visible from the camera (coverage is 0 "
                                       "in every pixel)", path)
             runs.append(channels)
+            moment_runs.append(moments)
     seconds = time.perf_counter() - start
 
     def rgb(ch, name, labels="RGB"):
@@ -465,9 +480,11 @@ def _render_moments(scene, path: Path, envmap, *, basis_order: int, spp: int, re
     unshadowed = f32([rgb(ch, "unshadowed.") for ch in runs])
     normal = f32(0.5 * (rgb(runs[0], "normal.", "XYZ") + rgb(runs[1], "normal.", "XYZ")))
     mask = f32(0.5 * (runs[0]["A"] + runs[1]["A"]))
-    basis_names = basis_channel_names(basis_order)
-    basis = f32(np.stack([0.5 * (runs[0][n] + runs[1][n]) for n in basis_names], axis=-1)) \
-        if basis_names else None
+    # float32 inputs (one pass): 0.5 (a + b) rounds once, as the float64 sum would
+    basis = None if basis_order < 0 else f32(0.5 * (moment_runs[0] + moment_runs[1]))
+    if basis is not None and basis.shape[-1] != (basis_order + 1) ** 2:
+        raise RuntimeError(f"integrator returned {basis.shape[-1]} basis channels, not "
+                           f"{(basis_order + 1) ** 2}")
     scene_name = str(scene) if str(scene) in BUILTIN_SCENES else None
     metadata = {
         "quantity": QUANTITY,
