@@ -153,8 +153,10 @@ class ReferenceRender:
                 f"the render has {have}; SH of order {sh.order} needs basis_order >= "
                 f"{sh.order} (render with render_reference(..., basis_order={sh.order}))")
         c = change_frame(exitant_coefficients(sh), sh.world_to_basis)
-        moments = np.asarray(self.basis[..., : c.shape[0]], dtype=np.float64)
-        return moments @ c
+        image = np.zeros(self.basis.shape[:-1] + (3,))
+        for k in range(c.shape[0]):  # one moment at a time: no float64 copy of them all
+            image += self.basis[..., k, None].astype(np.float64) * c[k]
+        return image
 
     # -- files ---------------------------------------------------------------------------
     def _channels(self) -> dict[str, np.ndarray]:

@@ -98,6 +98,13 @@ def test_save_load_roundtrip(poly, tmp_path):
     assert {"shadowed_a.R", "sh4.B", "basis.0000", "basis.0024"} <= names
     assert "basis.0025" not in names
     assert json.loads(f.header()["shref_metadata"])["spp"] == 4
+    # A basis channel missing: refused, naming the file.
+    channels = {k: v.pixels for k, v in f.channels().items() if k != "basis.0003"}
+    broken = tmp_path / "broken"
+    shutil.copytree(out, broken)
+    OpenEXR.File(f.header(), channels).write(str(broken / "render.exr"))
+    with pytest.raises(ShrefInputError, match="24 basis.. channels"):
+        ReferenceRender.load(broken)
 
 
 def test_load_rejects_non_render(tmp_path):
