@@ -152,11 +152,21 @@ class ReferenceRender:
             raise ShrefInputError(
                 f"the render has {have}; SH of order {sh.order} needs basis_order >= "
                 f"{sh.order} (render with render_reference(..., basis_order={sh.order}))")
-        c = change_frame(exitant_coefficients(sh), sh.world_to_basis)
-        image = np.zeros(self.basis.shape[:-1] + (3,))
-        for k in range(c.shape[0]):  # one moment at a time: no float64 copy of them all
-            image += self.basis[..., k, None].astype(np.float64) * c[k]
-        return image
+        return self._truncation_images(sh, [sh.order])[sh.order]
+
+    def _truncation_images(self, sh: SHCoefficients, orders: list[int]) -> dict:
+        """order -> :meth:`sh_image` of ``sh.truncated(order)``, in one pass over the
+        moments: a frame change maps each band to itself, so truncating before or after
+        :func:`~shref.sh.rotation.change_frame` is the same, and order L's image is the
+        partial sum of bands 0..L."""
+        c = change_frame(exitant_coefficients(sh.truncated(max(orders))), sh.world_to_basis)
+        image, out = np.zeros(self.basis.shape[:-1] + (3,)), {}
+        for band in range(max(orders) + 1):
+            for k in range(band * band, (band + 1) ** 2):  # no float64 copy of all moments
+                image += self.basis[..., k, None].astype(np.float64) * c[k]
+            if band in orders:
+                out[band] = image.copy()
+        return out
 
     # -- files ---------------------------------------------------------------------------
     def _channels(self) -> dict[str, np.ndarray]:
@@ -345,8 +355,9 @@ def _check_basis_order(basis_order, orders: list[int]) -> int:
 def _with_sh(render: ReferenceRender, sh: SHCoefficients | None,
              orders: list[int]) -> ReferenceRender:
     """``render`` with the SH images of ``sh.truncated(L)`` for L in ``orders`` attached."""
-    images = {o: np.ascontiguousarray(render.sh_image(sh.truncated(o)), dtype=np.float32)
-              for o in orders}
+    images = {} if not orders else {
+        o: np.ascontiguousarray(image, dtype=np.float32)
+        for o, image in render._truncation_images(sh, orders).items()}
     metadata = {**render.metadata, "orders": orders, "sh": None if sh is None else {
         "order": sh.order, "quantity": sh.quantity,
         "world_to_basis": np.asarray(sh.world_to_basis).tolist(),

@@ -52,6 +52,10 @@ def test_shapes_metadata_and_seeds(poly):
     assert r.orders == [0, 2, 4] and r.sh[2].shape == (16, 24, 3)
     assert r.basis_order == 4 and r.basis.shape == (16, 24, 25) and r.basis.dtype == np.float32
     assert r.sh[2].dtype == np.float32 and r.sh_image(sh).dtype == np.float64
+    for order in r.orders:  # the images of the orders are sh_image of the truncations
+        want = r.sh_image(sh.truncated(order))
+        np.testing.assert_allclose(r.sh[order], want, rtol=1e-6,  # float32 storage
+                                   atol=1e-6 * np.abs(want).max())
     assert 0 <= r.mask.min() and r.mask.max() == 1
     # The two renders are independent: same pixels, different noise.
     assert not np.array_equal(r.shadowed[0], r.shadowed[1])
