@@ -4,15 +4,29 @@ from __future__ import annotations
 
 import argparse
 
-from ..errors import ShrefInputError
+from .._parse import parse_orders, parse_resolution
 
-__all__ = ["add_envmap_options", "envmap_from_args", "parse_orders"]
+__all__ = ["add_envmap_options", "envmap_from_args", "parse_orders", "parse_resolution"]
 
 
 def add_envmap_options(parser: argparse.ArgumentParser) -> None:
-    """--layout, --rows, --nonfinite, --negative for commands that read a map."""
+    """--layout, --rows, --frame, --rotate, --colour-space, --nonfinite, --negative."""
+    from ..envmap.frames import FRAMES
+    from ..envmap.load import LAYOUTS
+
     g = parser.add_argument_group("environment map")
-    g.add_argument("--layout", default="auto", help="map layout (default: auto-detect)")
+    g.add_argument("--layout", default="auto",
+                   help=f"map layout: auto (default) or one of {', '.join(LAYOUTS)}")
+    g.add_argument("--frame", default=None,
+                   help=f"the map's native frame -> Mitsuba world: one of "
+                        f"{', '.join(sorted(FRAMES))}, or a signed axis permutation such as "
+                        "'x,-z,y' (default: identity; 'probe' for probes)")
+    g.add_argument("--rotate", type=float, default=None, metavar="DEGREES",
+                   help="rotate the map about world +Y by this many degrees (after --frame)")
+    g.add_argument("--colour-space", dest="colour_space", default=None,
+                   help="linear RGB space of the file: linear-rec709 (default unless an "
+                        "OpenEXR chromaticities attribute says otherwise), acescg, "
+                        "aces2065-1, rec2020, display-p3-linear, ...")
     g.add_argument("--rows", choices=("poles", "centres"), default=None,
                    help="lat-long row placement: poles (Mitsuba, default) or pixel centres")
     g.add_argument("--nonfinite", choices=("error", "zero"), default=None,
@@ -25,28 +39,7 @@ def envmap_from_args(spec: str, args: argparse.Namespace):
     """Load ``spec`` with the options given on the command line."""
     from ..envmap import load_envmap
 
-    options = {k: getattr(args, k) for k in ("rows", "nonfinite", "negative")
+    options = {k: getattr(args, k)
+               for k in ("rows", "nonfinite", "negative", "frame", "rotate", "colour_space")
                if getattr(args, k, None) is not None}
     return load_envmap(spec, layout=getattr(args, "layout", "auto"), **options)
-
-
-def parse_orders(text: str) -> list[int]:
-    """'0-8', '2', '0,2,4' or '0-4,8' -> sorted list of orders; ShrefInputError if malformed."""
-    orders: set[int] = set()
-    try:
-        for part in text.split(","):
-            part = part.strip()
-            if "-" in part:
-                lo, hi = (int(x) for x in part.split("-", 1))
-                if lo > hi:
-                    raise ValueError
-                orders.update(range(lo, hi + 1))
-            else:
-                orders.add(int(part))
-    except ValueError:
-        raise ShrefInputError(
-            f"orders {text!r} not understood; write e.g. '0-8', '2' or '0,2,4'"
-        ) from None
-    if not orders or min(orders) < 0:
-        raise ShrefInputError(f"orders {text!r} must be non-negative integers")
-    return sorted(orders)

@@ -50,6 +50,10 @@ class ReaderCase:
     header_mutations
         Optional ``header_mutations(seed: bytes) -> hypothesis strategy of bytes``:
         format-aware edits (dimensions, types, structure).
+    shape
+        ``shape(n) -> (H, W)`` of the texel arrays written for this layout at size ``n``
+        (lat-long: (n, 2n); stacked cube: (6n, n); horizontal cross: (3n, 4n); probe:
+        (2n, 2n)).
     """
 
     name: str
@@ -59,6 +63,7 @@ class ReaderCase:
     expect: Callable[[np.ndarray], np.ndarray | None] | None = None
     native: bool = True
     header_mutations: Callable[[bytes], Any] | None = None
+    shape: Callable[[int], tuple[int, int]] = lambda n: (n, 2 * n)
 
 
 CASES: dict[str, ReaderCase] = {}
@@ -106,6 +111,17 @@ def _read_latlong(path: Path):
     if not np.all(np.isfinite(c)):
         raise AssertionError(f"accepted map projects to non-finite coefficients {c[0]}")
     return env.to_latlong().data
+
+
+def _read_any_layout(path: Path):
+    """Auto-detected layout (cube, cross, probe, ...), then an order-2 projection."""
+    from shref.envmap import load_envmap
+    from shref.sh.project import project
+
+    c = project(load_envmap(path), 2, backend="numpy").coefficients
+    if not np.all(np.isfinite(c)):
+        raise AssertionError(f"accepted map projects to non-finite coefficients {c[0]}")
+    return c
 
 
 def _radiance_expect(values: np.ndarray) -> np.ndarray | None:
@@ -243,6 +259,12 @@ register(ReaderCase("exr-latlong", ".exr", _write_exr, _read_latlong, expect=_ra
                     header_mutations=_exr_headers))
 register(ReaderCase("exr-tiled-latlong", ".exr", _write_exr_tiled, _read_latlong,
                     header_mutations=_exr_headers))
+register(ReaderCase("exr-cube-stacked", ".exr", _write_exr, _read_any_layout,
+                    header_mutations=_exr_headers, shape=lambda n: (6 * n, n)))
+register(ReaderCase("hdr-cross-horizontal", ".hdr", _write_bitmap, _read_any_layout,
+                    header_mutations=_radiance_headers, shape=lambda n: (3 * n, 4 * n)))
+register(ReaderCase("pfm-probe", ".pfm", _write_pfm, _read_any_layout,
+                    header_mutations=_pfm_headers, shape=lambda n: (2 * n, 2 * n)))
 register(ReaderCase("hdr-latlong", ".hdr", _write_bitmap, _read_latlong,
                     header_mutations=_radiance_headers))
 register(ReaderCase("pfm-latlong", ".pfm", _write_pfm, _read_latlong, expect=_radiance_expect,

@@ -31,6 +31,7 @@ MAP[10:12, 40:43] = 5000.0
 THREADS = (1, 2, 3, 8)
 
 
+@pytest.mark.filterwarnings("ignore::UserWarning")  # Monte Carlo: few samples on purpose
 @pytest.mark.parametrize("method", sorted(PROJECTION_METHODS))
 def test_bit_identical_across_runs_and_thread_counts(method):
     import drjit as dr

@@ -30,6 +30,12 @@ FUZZ = settings(max_examples=EXAMPLES, derandomize=True, database=None, deadline
 SEED_VALUES = np.random.default_rng(7).uniform(0.01, 4.0, (8, 16, 3)).astype(np.float32)
 
 
+def _seed_values(case) -> np.ndarray:
+    """Positive texels in the case's layout (lat-long cases: exactly SEED_VALUES)."""
+    h, w = case.shape(8)
+    return np.random.default_rng(7).uniform(0.01, 4.0, (h, w, 3)).astype(np.float32)
+
+
 @pytest.fixture(scope="module")
 def runner():
     r = FuzzRunner()
@@ -47,7 +53,7 @@ def seeds(runner):
     out = {}
     for name, case in CASES.items():
         path = runner.workdir / f"seed-{name}{case.suffix}"
-        case.write_valid(path, SEED_VALUES)
+        case.write_valid(path, _seed_values(case))
         out[name] = path.read_bytes()
     return out
 
@@ -100,7 +106,7 @@ def test_seeds_load(runner, seeds):
         result = runner.run(case, seeds[name])
         assert result["outcome"] == "ok", result
         if case.expect is not None:
-            assert result["digest"] == digest(case.expect(SEED_VALUES))
+            assert result["digest"] == digest(case.expect(_seed_values(case)))
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -125,10 +131,11 @@ def test_fuzz_headers(runner, seeds, name):
 
 _SPECIAL = st.sampled_from([np.nan, np.inf, -np.inf, -1.0, -0.0, 0.0, 1e-45, 3.4e38, 65504.0,
                             7e4])
-_TEXELS = st.integers(2, 6).flatmap(lambda h: hnp.arrays(
-    np.float32, (h, 2 * h, 3),
-    elements=st.one_of(st.floats(0, 1e4, width=32), _SPECIAL, st.floats(width=32)),
-))
+def _texels(case):
+    return st.integers(2, 6).flatmap(lambda n: hnp.arrays(
+        np.float32, (*case.shape(n), 3),
+        elements=st.one_of(st.floats(0, 1e4, width=32), _SPECIAL, st.floats(width=32)),
+    ))
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -137,7 +144,7 @@ def test_fuzz_texel_values(runner, name):
     case = CASES[name]
 
     @FUZZ
-    @given(values=_TEXELS)
+    @given(values=_texels(case))
     def fuzz(values):
         path = runner.workdir / f"values{case.suffix}"
         case.write_valid(path, values)
