@@ -14,7 +14,8 @@ limit                  environment variable          default
 =====================  ============================  ===========================================
 map texels             ``SHREF_MAX_TEXELS``          2**28 (e.g. 16384 x 16384; 3 GiB as RGB
                                                      float32, the decoder needs about twice)
-Monte Carlo samples    ``SHREF_MAX_SAMPLES``         2**30
+Monte Carlo samples    ``SHREF_MAX_SAMPLES``         2**31 (the Monte Carlo kernel streams
+                                                     its samples; 2**31 is its index limit)
 render pixels          ``SHREF_MAX_RENDER_PIXELS``   2**26 (e.g. 8192 x 8192)
 render samples/pixel   ``SHREF_MAX_SPP``             2**16
 JSON input bytes       ``SHREF_MAX_JSON_BYTES``      64 MiB (an order-128 coefficients file is
@@ -45,7 +46,7 @@ __all__ = [
 #: limit name -> (environment variable, default, what it counts)
 LIMITS: dict[str, tuple[str, int, str]] = {
     "texels": ("SHREF_MAX_TEXELS", 2**28, "environment-map texels"),
-    "samples": ("SHREF_MAX_SAMPLES", 2**30, "Monte Carlo samples"),
+    "samples": ("SHREF_MAX_SAMPLES", 2**31, "Monte Carlo samples"),
     "render_pixels": ("SHREF_MAX_RENDER_PIXELS", 2**26, "render pixels"),
     "spp": ("SHREF_MAX_SPP", 2**16, "render samples per pixel"),
     "json_bytes": ("SHREF_MAX_JSON_BYTES", 64 * 2**20, "bytes of JSON input"),
