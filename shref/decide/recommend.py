@@ -8,11 +8,12 @@ reference noise cannot make an order look good enough:
 * for ``rel_rmse`` (noise-corrected) the *upper confidence bound* must be <= tolerance;
 * for the plain metrics (percentiles, max, ΔE) the value itself, which includes noise.
 
-If the tolerance is below what the reference can resolve (the noise-corrected
-resolution for ``rel_rmse``; for plain metrics the value a *perfect* reconstruction
-would get, measured as one seed against the mean of both), the answer is
-``"needs_more_samples"`` rather than a guess. If no order up to ``max_order`` meets it,
-``"not_met"``.
+If no order is certified, the answer is ``"not_met"`` when the error is provably above
+the tolerance at every order (for ``rel_rmse``: every lower confidence bound is above
+it) and ``"needs_more_samples"`` when the tolerance lies within the reference's noise
+(for ``rel_rmse``: some order's confidence interval contains it; for plain metrics: the
+tolerance is below the value a *perfect* reconstruction would get, measured as one seed
+against the mean of both) — shref then says to render more rather than guess.
 """
 
 from __future__ import annotations
@@ -79,9 +80,17 @@ def recommend_from_metrics(per_order: dict, floor_metrics: dict, *, metric: str,
     else:
         floor = metric_value(metric, floor_metrics)
     order = next((o for o, v in judged_values.items() if v <= tolerance), None)
+    if metric in ("rel_rmse", "rel_rmse_upper"):
+        # Not met for sure when every order's lower confidence bound is above tolerance;
+        # otherwise the tolerance lies inside the noise band and more samples decide.
+        lower = min(m["noise_corrected"]["relative_rmse_lower_bound"]
+                    for m in per_order.values())
+        unresolved = lower <= tolerance
+    else:
+        unresolved = tolerance <= floor
     if order is not None:
         status = "met"
-    elif tolerance <= floor:
+    elif unresolved:
         status = "needs_more_samples"
     else:
         status = "not_met"

@@ -17,8 +17,11 @@ FAST = {"spp": 64, "resolution": (64, 64), "window": None}
 def test_band_limited_map_returns_its_band_limit(llvm_variant):
     """The polynomial map is band-limited to order 2: orders 0 and 1 are measurably wrong
     (16.7 % and 1.3 % relative RMSE by closed form), order 2 exact up to reference noise.
-    Tolerance 0.7 %: below order 1's error and above the 64-spp noise resolution."""
-    rec = recommend("builtin:polynomial", tolerance=0.007, max_order=4, **FAST)
+    Tolerance 0.7 %: below order 1's error and above the noise resolution of 256 spp at
+    64x64 (measured 0.38 %; 64 spp resolves only 0.79 % and rightly answers
+    "needs_more_samples")."""
+    rec = recommend("builtin:polynomial", tolerance=0.007, max_order=4, spp=256,
+                    resolution=(64, 64), window=None)
     assert rec.status == "met" and rec.order == 2, rec.values
     assert rec.values[1] > 0.007
 
@@ -51,20 +54,22 @@ def test_window_comparison_uses_the_same_render(llvm_variant):
 
 
 def test_decision_logic_without_rendering():
-    def m(v, ub):
+    def m(v, ub, lb):
         return {"plain": {}, "noise_corrected": {"relative_rmse": v,
-                                                  "relative_rmse_upper_bound": ub}}
+                                                  "relative_rmse_upper_bound": ub,
+                                                  "relative_rmse_lower_bound": lb}}
 
-    per = {0: m(0.3, 0.31), 1: m(0.05, 0.06), 2: m(0.004, 0.009)}
+    per = {0: m(0.3, 0.31, 0.29), 1: m(0.05, 0.06, 0.04), 2: m(0.004, 0.009, 0.0)}
     floor = {"corrected_resolution": 0.008}
     assert recommend_from_metrics(per, floor, metric="rel_rmse", tolerance=0.01,
                                   envmap="x", scene="s").order == 2
-    # 0.007 < the bound 0.009 of order 2 and below the floor 0.008: more samples needed.
+    # 0.007 is inside order 2's interval [0, 0.009]: more samples decide.
     r = recommend_from_metrics(per, floor, metric="rel_rmse", tolerance=0.007, envmap="x",
                                scene="s")
     assert r.status == "needs_more_samples"
-    assert recommend_from_metrics(per, floor, metric="rel_rmse", tolerance=0.0085,
-                                  envmap="x", scene="s").status == "not_met"
+    # Without order 2, every lower bound (0.29, 0.04) is above 0.01: provably not met.
+    assert recommend_from_metrics({0: per[0], 1: per[1]}, floor, metric="rel_rmse",
+                                  tolerance=0.01, envmap="x", scene="s").status == "not_met"
     with pytest.raises(ValueError, match="unknown metric"):
         recommend_from_metrics(per, floor, metric="psnr", tolerance=0.1, envmap="x", scene="s")
 
