@@ -85,7 +85,10 @@ def render_markdown(doc: dict) -> str:
         "",
         summarise(doc),
         "",
-        f"Recommended order: **{doc['recommendation']['order']}** (metric "
+        "Recommended order: **"
+        + (f"order {doc['recommendation']['order']}" if doc['recommendation']['order'] is not None
+           else f"none within tolerance ({no_order_reason(doc)})")
+        + "** (metric "
         f"`{doc['recommendation']['metric']}` against the "
         f"{doc['recommendation']['reference']} reference, tolerance "
         f"{doc['recommendation']['tolerance']:g}).",
