@@ -72,7 +72,7 @@ BUILTIN_MAPS = {"constant": constant_map, "polynomial": polynomial_map,
                 "sun_sky": sun_sky_map, "sun_disk": sun_disk_map, "sunsky": sunsky_map}
 
 #: The environment map used when none is given: Mitsuba's Hosek–Wilkie ``sunsky`` with its
-#: defaults (clear mid-afternoon sky, sun at 46° elevation), baked at 1024x513.
+#: defaults except the time (12:00: a clear midday sky, sun high in the south), baked at 1024x513.
 DEFAULT_ENVMAP = "builtin:sunsky"
 
 

@@ -62,11 +62,13 @@ __all__ = ["SUNSKY_TO_WORLD", "SUNSKY_DEFAULTS", "SunskyEnvMap", "sunsky_map",
 #: Mitsuba ``sunsky`` local frame (+Z zenith) -> shref world (+Y up): (x, y, z) -> (x, z, -y).
 SUNSKY_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
-#: Mitsuba 3.9.1's own defaults: Tokyo, 10 July 2010, 15:00 local time (sun at 46°
-#: elevation, 86° west of south), turbidity 3 (clear), albedo 0.3.
+#: Mitsuba 3.9.1's own defaults (Tokyo, 10 July 2010, turbidity 3, albedo 0.3) except the
+#: time: 12:00 instead of Mitsuba's 15:00, so that the sun (south, high) lights the default
+#: sphere from above and the terminator crosses the default camera's view (at 15:00 the
+#: sun is behind the sphere and the camera sees only the sky-lit side).
 SUNSKY_DEFAULTS = {
     "latitude": 35.6894, "longitude": 139.6917, "timezone": 9.0,
-    "year": 2010, "month": 7, "day": 10, "hour": 15.0, "minute": 0.0, "second": 0.0,
+    "year": 2010, "month": 7, "day": 10, "hour": 12.0, "minute": 0.0, "second": 0.0,
     "turbidity": 3.0, "albedo": 0.3, "sun_scale": 1.0, "sky_scale": 1.0,
     "sun_aperture": 0.5358,
 }

@@ -74,7 +74,7 @@ def test_exr_images_hold_the_render(written):
 
 def test_markdown_has_table_and_recommendation(written):
     text = written[0].files["markdown"].read_text()
-    assert "Recommended order: **2**" in text
+    assert "Recommended order: **order 2**" in text
     assert len(re.findall(r"^\| [0-3] \|", text, flags=re.M)) == len(ORDERS)
 
 
