@@ -38,6 +38,7 @@ import numpy as np
 
 from .._atomic import atomic_directory
 from ..errors import ShrefInputError
+from ..limits import check_render_pixels, check_spp
 from ..sh.coefficients import SHCoefficients
 from ..sh.rotation import change_frame
 from .integrator import (
@@ -414,7 +415,7 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None = 
     from .._backend import select_variant
 
     variant = select_variant()
-    spp = _check_int("spp", spp, 1)
+    spp = check_spp(_check_int("spp", spp, 1))
     seed = _check_int("seed", seed, 0, _MAX_SEED)
     orders = _check_orders(orders, sh)
     basis_order = _check_basis_order(basis_order, orders)
@@ -423,6 +424,7 @@ def render_reference(scene: str | PathLike, envmap, sh: SHCoefficients | None = 
             raise ShrefInputError(f"resolution must be (width, height), got {resolution!r}")
         resolution = tuple(_check_int("resolution", int(v) if isinstance(v, np.integer) else v,
                                       1, 16384) for v in resolution)
+        check_render_pixels(*resolution)
     path = resolve_scene(scene)
 
     key = None
@@ -455,6 +457,7 @@ def _render_moments(scene, path: Path, envmap, *, basis_order: int, spp: int, re
 
     mi_scene = load_scene(path, envmap, resolution=resolution)
     width, height = (int(v) for v in mi_scene.sensors()[0].film().size())
+    check_render_pixels(width, height, path=path)  # a user scene's own film size
     integrator = make_integrator(basis_order)
     names = ["R", "G", "B", "A"] + channel_layout(-1)  # the basis channels come after
     passes = _split_passes(spp, width * height)

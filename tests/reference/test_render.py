@@ -380,3 +380,16 @@ def test_unwritable_cache_keeps_the_render(poly, tmp_path, monkeypatch, capsys):
     r = _small("sphere", env, sh)
     assert r.shadowed.shape == (2, 16, 24, 3)
     assert "could not store the render" in capsys.readouterr().err
+
+
+def test_render_limits_refuse_before_rendering(monkeypatch):
+    """Caps from shref.limits: a clear error instead of an out-of-memory kill."""
+    env = load_envmap("builtin:constant")
+    monkeypatch.setenv("SHREF_MAX_SPP", "8")
+    with pytest.raises(ShrefInputError, match="SHREF_MAX_SPP"):
+        render_reference("sphere", env, None, spp=9, resolution=(8, 8), cache=False,
+                         progress=False)
+    monkeypatch.setenv("SHREF_MAX_RENDER_PIXELS", "100")
+    with pytest.raises(ShrefInputError, match="SHREF_MAX_RENDER_PIXELS"):
+        render_reference("sphere", env, None, spp=1, resolution=(11, 10), cache=False,
+                         progress=False)
