@@ -136,7 +136,7 @@ def measure_check(check: GateCheck, *, progress: bool = False) -> tuple[float, d
     """Measure one check: its metric value and the full metric dict of its order."""
     from ..envmap import load_envmap
     from ..reference.render import render_reference
-    from ..report.metrics import error_metrics
+    from ..report.metrics import check_measurable, error_metrics
 
     envmap = load_envmap(check.envmap)
     sh = check_coefficients(check, envmap)
@@ -144,6 +144,7 @@ def measure_check(check: GateCheck, *, progress: bool = False) -> tuple[float, d
                               basis_order=max(GATE_BASIS_ORDER, check.order), spp=check.spp,
                               resolution=check.resolution, seed=0, cache=True,
                               progress=progress)
+    check_measurable(render, source=check.envmap, references=(check.reference,))
     ref = render.unshadowed if check.reference == "unshadowed" else render.shadowed
     metrics = error_metrics(render.sh_image(sh), ref[0], ref[1], render.mask)
     return metric_value(check.metric, metrics), metrics

@@ -139,6 +139,9 @@ def recommend(envmap_spec: str, *, scene: str = "sphere", tolerance: float,
     full = project(envmap.to_latlong(), max_order)
     render = _render(scene, envmap, max_order, spp=spp, resolution=resolution,
                      progress=progress)
+    from ..report.metrics import check_measurable
+
+    check_measurable(render, source=str(envmap_spec), references=(reference,))
     plain = {o: full.truncated(o) for o in range(max_order + 1)}
     per_order, floor = _measure_orders(render, plain, reference)
     rec = recommend_from_metrics(per_order, floor, metric=metric, tolerance=tolerance,

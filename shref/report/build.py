@@ -172,6 +172,9 @@ def build_report(scene, envmap, *, orders, spp: int, resolution, window=None, ou
                                   orders=[] if window else orders, basis_order=orders[-1],
                                   spp=int(spp), resolution=(w, h), seed=seed, cache=cache,
                                   progress=progress)
+        from .metrics import check_measurable
+
+        check_measurable(render, source=envmap.source)
         if window:
             images = {L: np.ascontiguousarray(render.sh_image(c), dtype=np.float32)
                       for L, c in by_order.items()}

@@ -51,6 +51,7 @@ __all__ = [
     "luminance",
     "delta_e_2000",
     "error_metrics",
+    "check_measurable",
     "noise_floor",
     "order_metrics",
     "recommend_order",
@@ -137,6 +138,27 @@ def _corrected(s: np.ndarray, a: np.ndarray, b: np.ndarray) -> dict:
         "below_noise_floor": bool(below),
         "status": "below_noise_floor" if below else "resolved",
     }
+
+
+def check_measurable(render, *, source, references=("unshadowed", "shadowed")) -> None:
+    """``ShrefInputError`` naming ``source`` when ``render`` has nothing to measure.
+
+    Relative errors need covered pixels and a reference that is not black on them in
+    both renders of each of ``references``: a map that is black (or lights only what the
+    camera does not see) or a scene whose object misses the frame is a bad input of the
+    command, not a failure of the check. ``source`` is the map's file or spec.
+    """
+    from ..errors import ShrefInputError
+
+    sel = covered(render.mask)
+    if not sel.any():
+        raise ShrefInputError("no covered pixels: the scene's object is not visible in the "
+                              "render; check the scene's camera and --resolution", source)
+    for name in references:
+        a, b = getattr(render, name)
+        if not (float(np.max(a[sel])) > 0 and float(np.max(b[sel])) > 0):
+            raise ShrefInputError(f"the map lights the visible surface black ({name} "
+                                  "reference is zero): relative errors are undefined", source)
 
 
 def error_metrics(estimate: np.ndarray, reference_a: np.ndarray, reference_b: np.ndarray,
