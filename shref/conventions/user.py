@@ -63,7 +63,7 @@ def convention_from_dict(doc: dict, *, path=None) -> Convention:
             file_format="generic-json",
             sources=tuple(doc.get("sources", (str(path),))),
         )
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ShrefInputError(f"invalid convention: {exc}", path) from None
 
 
@@ -86,9 +86,15 @@ def load_convention_file(path: str | PathLike) -> Convention:
             doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ShrefInputError(f"invalid TOML: {exc}", p) from None
+        except RecursionError:  # tomllib recurses per nested array/table
+            raise ShrefInputError("invalid TOML: nested too deeply", p) from None
+        except ValueError as exc:  # e.g. an integer beyond Python's 4300-digit limit
+            raise ShrefInputError(f"invalid TOML: {exc}", p) from None
     else:
         try:
             doc = json.loads(text)
         except json.JSONDecodeError as exc:
             raise ShrefInputError(f"invalid JSON at line {exc.lineno}: {exc.msg}", p) from None
+        except (RecursionError, ValueError) as exc:  # nested too deeply, 5000-digit integers
+            raise ShrefInputError(f"invalid JSON: {type(exc).__name__}: {exc}", p) from None
     return convention_from_dict(doc, path=p)

@@ -133,6 +133,10 @@ def read_gate_file(path: str | PathLike, *, metrics: tuple[str, ...] | None = No
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ShrefInputError(f"malformed TOML: {exc}", p) from None
+    except RecursionError:  # tomllib recurses per nested array/table (~500 levels)
+        raise ShrefInputError("malformed TOML: nested too deeply", p) from None
+    except ValueError as exc:  # e.g. an integer beyond Python's 4300-digit limit
+        raise ShrefInputError(f"malformed TOML: {exc}", p) from None
     key_lines, headers, default_lines = _key_lines(text)
     unknown_top = set(doc) - {"defaults", "check"}
     if unknown_top:

@@ -65,7 +65,7 @@ def export(sh: SHCoefficients, convention: str | Convention, *,
         The document; it states the quantity its evaluation returns.
     """
     name = FORMATS.get(convention, convention) if isinstance(convention, str) else convention
-    if name in SHADER_LANGUAGES:
+    if isinstance(name, str) and name in SHADER_LANGUAGES:  # a Convention is unhashable
         q = quantity or "irradiance"
         if q not in ("irradiance", "exitant", "radiance"):
             raise ShrefInputError(f"shader quantity must be irradiance or exitant, not {q!r}")
@@ -100,7 +100,7 @@ def import_coefficients(path: str | PathLike, convention: str | Convention) -> S
         raise ShrefInputError("no such file", p) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ShrefInputError(f"cannot read: {exc}", p) from None
-    if name in SHADER_LANGUAGES:
+    if isinstance(name, str) and name in SHADER_LANGUAGES:  # a Convention is unhashable
         values, over = read_shader(text, p)
         conv = CONVENTIONS["shref"]
     else:

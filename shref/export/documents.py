@@ -42,13 +42,40 @@ def _json(text: str, path):
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise ShrefInputError(f"invalid JSON at line {exc.lineno}: {exc.msg}", path) from None
+    except RecursionError:
+        raise ShrefInputError("invalid JSON: nested too deeply", path) from None
+    except ValueError as exc:  # e.g. an integer literal beyond Python's digit limit
+        raise ShrefInputError(f"invalid JSON: {exc}", path) from None
+
+
+def _array(value, path, what: str) -> np.ndarray:
+    """Nested JSON lists of numbers (not strings, not booleans) as a float64 array."""
+    stack = [value]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, list):
+            stack.extend(x)
+        elif isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise ShrefInputError(f"'{what}' must contain only numbers, found {x!r:.40}", path)
+    try:
+        return np.array(value, dtype=np.float64)
+    except OverflowError:
+        raise ShrefInputError(f"'{what}' holds a number too large for float64", path) from None
+    except ValueError:
+        raise ShrefInputError(f"'{what}' rows must all have the same length", path) from None
+
+
+def _number(value, path, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ShrefInputError(f"'{what}' must be a number, got {value!r:.40}", path)
+    try:
+        return float(value)
+    except OverflowError:
+        raise ShrefInputError(f"'{what}' is too large for float64", path) from None
 
 
 def _triples(value, path, what="coefficients") -> np.ndarray:
-    try:
-        t = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ShrefInputError(f"'{what}' must be a list of [r, g, b] numbers", path) from None
+    t = _array(value, path, what)
     if t.ndim != 2 or t.shape[1] != 3:
         raise ShrefInputError(f"'{what}' must be a list of [r, g, b] triples, got shape "
                               f"{t.shape}", path)
@@ -91,7 +118,7 @@ def _read_seed(text, path, conv):
     t = _triples(_need(doc, "coefficients", path), path)
     over = {"quantity": _need(doc, "quantity", path)}
     if "world_to_dirn" in doc:
-        over["world_to_dirn"] = doc["world_to_dirn"]
+        over["world_to_dirn"] = _array(doc["world_to_dirn"], path, "world_to_dirn")
     return t, over
 
 
@@ -105,11 +132,11 @@ def _read_threejs(text, path, conv):
     doc = _json(text, path)
     if isinstance(doc, dict) and "object" in doc and isinstance(doc["object"], dict):
         doc = doc["object"]  # a whole Object3D.toJSON() document
-    flat = np.array(_need(doc, "sh", path), dtype=np.float64).ravel()
+    flat = _array(_need(doc, "sh", path), path, "sh").ravel()
     if flat.size % 3:
         raise ShrefInputError(f"'sh' must hold 3 numbers per coefficient, got {flat.size}",
                               path)
-    intensity = float(doc.get("intensity", 1.0))
+    intensity = _number(doc.get("intensity", 1.0), path, "intensity")
     return flat.reshape(-1, 3) * intensity, {}
 
 
@@ -146,7 +173,7 @@ def _write_unity(t, conv, meta):
 
 def _read_unity(text, path, conv):
     doc = _json(text, path)
-    rows = np.array(_need(doc, "sh", path), dtype=np.float64)
+    rows = _array(_need(doc, "sh", path), path, "sh")
     if rows.shape != (3, 9):
         raise ShrefInputError(f"'sh' must be 3 rows (r, g, b) of 9 numbers, got shape "
                               f"{rows.shape}", path)
@@ -165,7 +192,7 @@ def _read_generic(text, path, conv):
     doc = _json(text, path)
     value = _need(doc, "coefficients", path)
     if conv.channel_layout == "channel-major":
-        rows = np.array(value, dtype=np.float64)
+        rows = _array(value, path, "coefficients")
         if rows.ndim != 2 or rows.shape[0] != 3:
             raise ShrefInputError("channel-major 'coefficients' must be 3 rows", path)
         t = rows.T.copy()

@@ -135,7 +135,7 @@ def read_shader(text: str, path=None) -> tuple[np.ndarray, dict]:
     triples = re.findall(rf"(?:vec3|float3)\(\s*{_NUM}\s*,\s*{_NUM}\s*,\s*{_NUM}\s*\)",
                          m.group(2))
     c = np.array(triples, dtype=np.float64).reshape(-1, 3)
-    if c.shape[0] != int(m.group(1)):
+    if len(m.group(1)) > 9 or c.shape[0] != int(m.group(1)):
         raise ShrefInputError(f"SHREF_C declares {m.group(1)} entries but holds "
                               f"{c.shape[0]}", path)
     over = {}
@@ -144,5 +144,8 @@ def read_shader(text: str, path=None) -> tuple[np.ndarray, dict]:
         over["quantity"] = q.group(1)
     fr = re.search(r"^// world_to_dirn: (.*)$", text, re.M)
     if fr:
-        over["world_to_dirn"] = json.loads(fr.group(1))
+        try:
+            over["world_to_dirn"] = json.loads(fr.group(1))
+        except (RecursionError, ValueError) as exc:  # JSONDecodeError is a ValueError
+            raise ShrefInputError(f"bad '// world_to_dirn:' line: {exc}", path) from None
     return c, over

@@ -14,7 +14,8 @@ Any scene, built-in or the user's, is prepared by :func:`prepare_scene_xml` befo
 * the first sensor's film becomes an RGBA ``hdrfilm`` (float32) with the ``box`` pixel
   filter and the requested resolution (or the film's own width/height); its sampler
   becomes ``independent``; other sensors are dropped;
-* ``<include>`` is refused (the included file could not be rewritten).
+* ``<include>`` is refused (the included file could not be rewritten), and so is nesting
+  deeper than :data:`MAX_XML_DEPTH` elements.
 
 The rewritten XML is loaded with ``mi.load_string`` with the scene's folder on Mitsuba's
 file resolver, so relative mesh paths resolve as with ``mi.load_file``. Its shapes and
@@ -33,6 +34,7 @@ from ..errors import ShrefInputError
 
 __all__ = [
     "SCENE_DIR",
+    "MAX_XML_DEPTH",
     "BUILTIN_SCENES",
     "resolve_scene",
     "prepare_scene_xml",
@@ -53,6 +55,11 @@ BUILTIN_SCENES = {
 _WHITE = ('<bsdf type="twosided"><bsdf type="diffuse">'
           '<rgb name="reflectance" value="1"/></bsdf></bsdf>')
 _NO_BSDF_SHAPES = {"shapegroup", "instance"}
+
+#: Deepest element nesting accepted in a scene. Real scenes nest a handful of levels
+#: (scene > shape > bsdf > bsdf > texture); the rewrite below, ElementTree's serialiser
+#: and Mitsuba's parser all recurse per level, and Python's recursion limit is 1000.
+MAX_XML_DEPTH = 64
 
 
 def resolve_scene(scene: str | PathLike) -> Path:
@@ -84,12 +91,26 @@ def _set_child(parent: ET.Element, tag: str, name: str, value: str) -> None:
     ET.SubElement(parent, tag, {"name": name, "value": value})
 
 
+def _depth(root: ET.Element) -> int:
+    """Nesting depth of an element tree, without recursion."""
+    deepest, stack = 0, [(root, 1)]
+    while stack:
+        el, d = stack.pop()
+        deepest = max(deepest, d)
+        stack.extend((child, d + 1) for child in el)
+    return deepest
+
+
 def prepare_scene_xml(text: str, *, resolution: tuple[int, int] | None, path=None) -> str:
     """Apply shref's scene rules (module docstring) to Mitsuba XML ``text``."""
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise ShrefInputError(f"not valid XML: {exc}", path) from None
+    depth = _depth(root)
+    if depth > MAX_XML_DEPTH:
+        raise ShrefInputError(f"elements nested {depth} deep; shref accepts up to "
+                              f"{MAX_XML_DEPTH} levels", path)
     if root.tag != "scene":
         raise ShrefInputError(f"top-level element is <{root.tag}>, expected <scene>", path)
     if root.find(".//include") is not None:

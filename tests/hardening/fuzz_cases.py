@@ -54,6 +54,8 @@ class ReaderCase:
         ``shape(n) -> (H, W)`` of the texel arrays written for this layout at size ``n``
         (lat-long: (n, 2n); stacked cube: (6n, n); horizontal cross: (3n, 4n); probe:
         (2n, 2n)).
+    texels
+        Fuzz the texel values (False where the writer ignores them, e.g. scenes).
     """
 
     name: str
@@ -64,6 +66,7 @@ class ReaderCase:
     native: bool = True
     header_mutations: Callable[[bytes], Any] | None = None
     shape: Callable[[int], tuple[int, int]] = lambda n: (n, 2 * n)
+    texels: bool = True
 
 
 CASES: dict[str, ReaderCase] = {}
@@ -376,6 +379,8 @@ def _read_hang(path: Path):
 
     time.sleep(3600)
 
+
+import fuzz_cases_inputs  # noqa: E402, F401  (gate, scene, convention and import cases)
 
 #: Not fuzzed; used by test_fuzz.py to check that the runner reports crashes and hangs.
 SELFTEST_CASES = {

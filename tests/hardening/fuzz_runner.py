@@ -32,6 +32,9 @@ ACCEPTED = ("ok", "input_error")
 #: Texel cap inside the worker: any header the fuzzers write stays far below it unless it
 #: is hostile, and a capped decode allocates at most 2**22 * 12 bytes = 48 MiB.
 WORKER_MAX_TEXELS = 2**22
+#: Render-pixel cap inside the worker: user scenes keep their own film size, and a fuzzed
+#: film up to 128 x 128 renders at 1 spp in well under a second.
+WORKER_MAX_RENDER_PIXELS = 2**14
 
 
 class FuzzRunner:
@@ -50,6 +53,7 @@ class FuzzRunner:
     # -- worker -------------------------------------------------------------------------
     def _start(self) -> None:
         env = {**os.environ, "SHREF_MAX_TEXELS": str(WORKER_MAX_TEXELS),
+               "SHREF_MAX_RENDER_PIXELS": str(WORKER_MAX_RENDER_PIXELS),
                "PYTHONPATH": os.pathsep.join([str(REPO), str(HERE),
                                               os.environ.get("PYTHONPATH", "")])}
         self._log = self.workdir / "worker-stderr.log"

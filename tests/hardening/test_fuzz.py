@@ -138,7 +138,7 @@ def _texels(case):
     ))
 
 
-@pytest.mark.parametrize("name", sorted(CASES))
+@pytest.mark.parametrize("name", sorted(n for n, c in CASES.items() if c.texels))
 def test_fuzz_texel_values(runner, name):
     """NaN, infinite, negative, denormal and huge texels: refused, or loaded exactly."""
     case = CASES[name]
