@@ -60,3 +60,50 @@ def test_bit_identical_json_across_processes(tmp_path):
                        env={**os.environ, "PYTHONPATH": str(REPO)})
         outputs.append(out.read_bytes())
     assert outputs[0] == outputs[1]
+
+
+#: metrics.json keys that record when and how long, not what was measured
+_CLOCK_KEYS = ("created", "timing", "render_seconds")
+
+
+def _without_clocks(doc):
+    if isinstance(doc, dict):
+        return {k: _without_clocks(v) for k, v in doc.items() if k not in _CLOCK_KEYS}
+    if isinstance(doc, list):
+        return [_without_clocks(v) for v in doc]
+    return doc
+
+
+def _report_numbers(out: Path) -> dict:
+    import json
+
+    return _without_clocks(json.loads((out / "metrics.json").read_text()))
+
+
+@pytest.mark.slow
+def test_report_metrics_bit_identical(tmp_path):
+    """Two ``shref report --no-cache`` processes, same inputs and seed: every number of
+    metrics.json is bit-identical (JSON floats are written with repr, so equal text means
+    equal float64), and so are the reference renders' EXR channels."""
+    import json
+
+
+
+    outs = []
+    for run in range(2):
+        out = tmp_path / f"r{run}"
+        subprocess.run([sys.executable, "-m", "shref", "report", "occlusion", "--envmap",
+                        "builtin:sun_sky", "--orders", "0-3", "--spp", "4", "--resolution",
+                        "24x16", "--seed", "7", "--no-cache", "--no-progress", "-o", str(out)],
+                       env={**os.environ, "PYTHONPATH": str(REPO),
+                            "SHREF_CACHE_DIR": str(tmp_path / "cache")},
+                       check=True, stdout=subprocess.DEVNULL)
+        outs.append(out)
+    a, b = (_report_numbers(o) for o in outs)
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert a["per_order"], "no per-order metrics to compare"
+    exrs = sorted(p.relative_to(outs[0]) for p in outs[0].rglob("*.exr"))
+    assert exrs
+    for rel in exrs:
+        assert (outs[0] / rel).read_bytes() == (outs[1] / rel).read_bytes(), rel
+
