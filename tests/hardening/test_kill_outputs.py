@@ -57,10 +57,11 @@ def _staging(directory: Path, name: str) -> list[Path]:
 def _kill_run(cmd, env, watch: Path, name: str, *, at: float | None) -> str:
     """Run ``cmd``; SIGKILL it when a staging sibling of ``watch/name`` appears (``at`` None)
     or ``at`` seconds after the start. Returns how it ended."""
+    before = set(_staging(watch, name))  # leftovers of earlier kills do not count
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.perf_counter()
     while proc.poll() is None:
-        if (at is None and _staging(watch, name)) or (
+        if (at is None and set(_staging(watch, name)) - before) or (
                 at is not None and time.perf_counter() - t0 >= at):
             proc.send_signal(signal.SIGKILL)
             proc.wait()
@@ -99,8 +100,11 @@ def test_kill_keeps_old_or_new(tmp_path, command):
     ends = []
     for trial in range(TRIALS):
         at = None if trial % 2 == 0 else rng.uniform(0.0, duration)
-        ends.append(_kill_run(make(out, "0-2"), env, tmp_path, "out", at=at))
-        assert check(out) in ([0, 1], [0, 1, 2]), ends
+        end = _kill_run(make(out, "0-2"), env, tmp_path, "out", at=at)
+        orders = check(out)
+        assert orders in ([0, 1], [0, 1, 2]), ends
+        ends.append(f"{end}: {'new' if orders == [0, 1, 2] else 'old'}, "
+                    f"{len(_staging(tmp_path, 'out'))} staging")
     leftovers = _staging(tmp_path, "out")
     subprocess.run(make(out, "0-3"), env=env, check=True, stdout=subprocess.DEVNULL)
     assert check(out) == [0, 1, 2, 3]
