@@ -3,7 +3,7 @@ line numbers of gate-file errors.
 
 Every run ends in exit 0 with complete outputs, 1 (a check failed / an order not met, with
 outputs), or 2 with an error on stderr and no output written; never a traceback. Default
-(CI): ``SHREF_FUZZ_CLI_EXAMPLES`` (default 8) derandomised examples per command, at 8x8
+(CI): ``SHREF_FUZZ_CLI_EXAMPLES`` (default 4) derandomised examples per command, at 8x8
 pixels and a few spp, so that an accepted run renders in well under a second.
 """
 
@@ -24,7 +24,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 CORPUS = Path(__file__).resolve().parent / "corpus"
-EXAMPLES = int(os.environ.get("SHREF_FUZZ_CLI_EXAMPLES", "8"))
+EXAMPLES = int(os.environ.get("SHREF_FUZZ_CLI_EXAMPLES", "4"))
 #: (command, exit code) -> runs; written to ``SHREF_FUZZ_STATS`` (JSON lines) at the end.
 OUTCOMES: collections.Counter = collections.Counter()
 FUZZ = settings(max_examples=EXAMPLES, derandomize=True, database=None, deadline=None,

@@ -50,8 +50,10 @@ def _render(out: Path, orders: str, *, cache: bool = False) -> list[str]:
             *([] if cache else ["--no-cache"]), "-o", str(out)]
 
 
-def _staging(directory: Path, name: str) -> list[Path]:
-    return [directory / n for n in os.listdir(directory) if n.startswith(f".{name}.")]
+def _staging(directory: Path, name: str | None) -> list[Path]:
+    """Hidden staging siblings of ``directory/name`` (any hidden entry for None)."""
+    prefix = "." if name is None else f".{name}."
+    return [directory / n for n in os.listdir(directory) if n.startswith(prefix)]
 
 
 def _kill_run(cmd, env, watch: Path, name: str, *, at: float | None) -> str:
@@ -124,18 +126,24 @@ def test_kill_during_cache_put_and_torn_entries(tmp_path):
     cache = tmp_path / "cache"
     env = _env(cache)
     cache.mkdir()
+    t0 = time.perf_counter()
+    subprocess.run(_render(tmp_path / "r", "0-1", cache=True), env=env, check=True,
+                   stdout=subprocess.DEVNULL)
+    duration = time.perf_counter() - t0
     rng = random.Random(5)
     ends = []
     for trial in range(TRIALS):
+        for entry in _entries(cache):
+            shutil.rmtree(entry)  # each trial stores afresh
         # the cache entry is the first thing written: its staging directory is watched
-        at = None if trial % 2 == 0 else rng.uniform(0.5, 4.0)
+        at = None if trial % 2 == 0 else rng.uniform(0.0, duration)
         proc_end = _kill_run(_render(tmp_path / f"r{trial}", "0-1", cache=True), env, cache,
-                             "", at=at)
+                             None, at=at)
         ends.append(proc_end + f", {len(_entries(cache))} entry")
         for entry in _entries(cache):  # an entry that exists is complete (atomic put)
             assert RenderCache(cache)._verify(entry) is None, (proc_end, entry)
-        for entry in _entries(cache):
-            shutil.rmtree(entry)  # next trial stores afresh
+    for entry in _entries(cache):
+        shutil.rmtree(entry)
     print("cache put", ends)
     # torn entries behind the cache's back: each is reported, ignored and repaired
     out = tmp_path / "out"
