@@ -15,7 +15,7 @@ Any scene, built-in or the user's, is prepared by :func:`prepare_scene_xml` befo
   filter and the requested resolution (or the film's own width/height); its sampler
   becomes ``independent``; other sensors are dropped;
 * ``<include>`` is refused (the included file could not be rewritten), and so is nesting
-  deeper than :data:`MAX_XML_DEPTH` elements.
+  deeper than :data:`MAX_XML_DEPTH` elements, and so are instances of shape groups.
 
 The rewritten XML is loaded with ``mi.load_string`` with the scene's folder on Mitsuba's
 file resolver, so relative mesh paths resolve as with ``mi.load_file``. Its shapes and
@@ -115,6 +115,11 @@ def prepare_scene_xml(text: str, *, resolution: tuple[int, int] | None, path=Non
         raise ShrefInputError(f"top-level element is <{root.tag}>, expected <scene>", path)
     if root.find(".//include") is not None:
         raise ShrefInputError("<include> is not supported; inline the included file", path)
+    if any(shape.get("type") == "instance" for shape in root.iter("shape")):
+        # load_scene moves the loaded shapes into a new scene; an instance's shapegroup
+        # does not come along (Mitsuba: "Couldn't find key"), so refuse it here, clearly.
+        raise ShrefInputError('instanced shapes (<shape type="instance">) are not '
+                              "supported; inline the shape group's shapes", path)
 
     bsdf_ids = {el.get("id") for el in root.iter("bsdf") if el.get("id")}
 
