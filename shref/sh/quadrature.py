@@ -8,7 +8,8 @@ L(θ, φ) = Σ_ij L_ij Λ_i(θ) Φ_j(φ) with hat functions Λ_i, Φ_j. The proj
 
 * φ part, exactly: ∫ Φ_j(φ) e^{imφ} dφ = e^{imφ_j} Δ sinc²(mΔ/2), Δ = 2π/W, so the row
   integrals are row Fourier sums times σ_m = sinc²(mΔ/2). The row sums are the O(HW) part
-  and run in a Dr.Jit kernel (LLVM or CUDA, the same code).
+  and run in a Dr.Jit kernel (LLVM or CUDA, the same code, :mod:`shref.sh.row_fourier`);
+  :func:`row_fourier_sums_numpy` is the slow, obviously correct float64 reference.
 * θ part: w_i(l, m) = ∫ Λ_i(θ) p_lm(cos θ) sin θ dθ, integrated per cell by Gauss–Legendre
   with enough nodes that the error is below float64 rounding (the integrand is analytic;
   the node count is chosen from its bandwidth, see :func:`_gauss_nodes_per_cell`). These
@@ -34,13 +35,15 @@ import numpy as np
 from ..envmap.base import MITSUBA_TO_POLAR
 from ..envmap.latlong import LatLongEnvMap
 from .basis import coefficient_count, legendre_table, sh_index
-from .rotation import change_frame
+from .rotation import rotation_blocks
+from .row_fourier import row_fourier_sums_drjit
 
 __all__ = [
     "project_latlong",
     "theta_weights",
     "row_fourier_sums",
     "row_fourier_sums_numpy",
+    "row_fourier_sums_drjit",
     "FOURIER_BACKENDS",
 ]
 
@@ -89,65 +92,6 @@ def row_fourier_sums_numpy(data: np.ndarray, order: int) -> tuple[np.ndarray, np
     return np.einsum("ijc,jm->imc", d, cos_t), np.einsum("ijc,jm->imc", d, sin_t)
 
 
-def row_fourier_sums_drjit(
-    data: np.ndarray, order: int, *, chunk: int = 256
-) -> tuple[np.ndarray, np.ndarray]:
-    """Row Fourier sums in one Dr.Jit kernel (float32 texels, float64 accumulation).
-
-    Each kernel lane sums ``chunk`` consecutive columns of one row and channel with the
-    angle-addition recurrence for cos/sin(mφ); the partial sums are added in float64 in a
-    fixed order, so the result is deterministic. The width, chunk and order are opaque or
-    structural: changing only the pixel values reuses the compiled kernel.
-    """
-    from .._backend import array_namespace
-
-    import drjit as dr
-
-    ns = array_namespace()
-    h, w, nc = data.shape
-    n_chunks = -(-w // chunk)
-    lanes = h * nc * n_chunks
-    texels = ns.Float32(np.ascontiguousarray(data, dtype=np.float32).ravel())
-    idx = dr.arange(ns.UInt32, lanes)
-    chunk_id = idx % n_chunks
-    rest = idx // n_chunks
-    channel = rest % nc
-    row = rest // nc
-    width = dr.opaque(ns.UInt32, w)
-    step = dr.opaque(ns.Float64, 2.0 * math.pi / w)
-    j = chunk_id * chunk
-    j_end = dr.minimum(j + chunk, width)
-    acc_c = [ns.Float64(0.0) for _ in range(order + 1)]
-    acc_s = [ns.Float64(0.0) for _ in range(order)]
-
-    def cond(j, *_):
-        return j < j_end
-
-    def body(j, *acc):
-        val = ns.Float64(dr.gather(ns.Float32, texels, (row * width + j) * nc + channel))
-        phi = (ns.Float64(j) + 0.5) * step
-        s1, c1 = dr.sincos(phi)
-        cs = list(acc[: order + 1])
-        ss = list(acc[order + 1 :])
-        cm, sm = ns.Float64(1.0), ns.Float64(0.0)
-        cs[0] = cs[0] + val
-        for m in range(1, order + 1):
-            cm, sm = cm * c1 - sm * s1, sm * c1 + cm * s1
-            cs[m] = dr.fma(val, cm, cs[m])
-            ss[m - 1] = dr.fma(val, sm, ss[m - 1])
-        return (j + 1, *cs, *ss)
-
-    state = dr.while_loop((j, *acc_c, *acc_s), cond, body, label="shref_row_fourier")
-    results = state[1:]
-    dr.eval(*results)
-    stacked = np.stack([np.asarray(r, dtype=np.float64) for r in results], axis=-1)
-    stacked = stacked.reshape(h, nc, n_chunks, 2 * order + 1).sum(axis=2)
-    cos_part = np.moveaxis(stacked[..., : order + 1], 1, 2)
-    sin_part = np.zeros_like(cos_part)
-    sin_part[:, 1:, :] = np.moveaxis(stacked[..., order + 1 :], 1, 2)
-    return cos_part, sin_part
-
-
 #: Implementations of the row Fourier sums, selected by ``backend=``.
 FOURIER_BACKENDS = {"drjit": row_fourier_sums_drjit, "numpy": row_fourier_sums_numpy}
 
@@ -163,33 +107,70 @@ def row_fourier_sums(data, order, *, backend="drjit"):
     return fn(data, order)
 
 
-def project_latlong_polar(data: np.ndarray, order: int, *, backend: str = "drjit") -> np.ndarray:
-    """Exact coefficients ((L+1)², 3) of the bilinear map in its polar frame."""
-    h, w, _ = data.shape
-    cos_s, sin_s = row_fourier_sums(data, order, backend=backend)
-    delta = 2.0 * math.pi / w
+@functools.lru_cache(maxsize=32)
+def _weights_by_m(height: int, order: int) -> np.ndarray:
+    """theta_weights as a contiguous (m, l, H) stack, ready for one batched matmul."""
+    out = np.ascontiguousarray(theta_weights(height, order).transpose(2, 1, 0))
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _phi_factors(width: int, order: int) -> np.ndarray:
+    """Δ σ_m (√2 if m ≠ 0) for m = 0 … L, σ_m = sinc²(mΔ/2), Δ = 2π/W."""
+    delta = 2.0 * math.pi / width
     m = np.arange(order + 1)
     half = m * delta / 2.0
     sigma = np.ones(order + 1)
     sigma[1:] = (np.sin(half[1:]) / half[1:]) ** 2
-    factor = delta * sigma * np.where(m == 0, 1.0, math.sqrt(2.0))
-    wt = theta_weights(h, order)  # (H, l, m)
-    cos_int = np.einsum("ilm,imc->lmc", wt, cos_s) * factor[None, :, None]
-    sin_int = np.einsum("ilm,imc->lmc", wt, sin_s) * factor[None, :, None]
-    out = np.zeros((coefficient_count(order), data.shape[2]))
-    for l in range(order + 1):  # noqa: E741
-        out[sh_index(l, 0)] = cos_int[l, 0]
-        for mm in range(1, l + 1):
-            out[sh_index(l, mm)] = cos_int[l, mm]
-            out[sh_index(l, -mm)] = sin_int[l, mm]
+    out = delta * sigma * np.where(m == 0, 1.0, math.sqrt(2.0))
+    out.setflags(write=False)
     return out
+
+
+@functools.lru_cache(maxsize=32)
+def _coefficient_layout(order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(l, |m|, m < 0) of every SH index l(l+1)+m, for gathering the (m, l) integrals."""
+    k = coefficient_count(order)
+    ls, ms, is_sin = np.zeros(k, int), np.zeros(k, int), np.zeros(k, bool)
+    for l in range(order + 1):  # noqa: E741
+        for mm in range(-l, l + 1):
+            i = sh_index(l, mm)
+            ls[i], ms[i], is_sin[i] = l, abs(mm), mm < 0
+    return ls, ms, is_sin
+
+
+@functools.lru_cache(maxsize=64)
+def _frame_matrix(frame: bytes, order: int) -> np.ndarray | None:
+    """D(Q)ᵀ for the frame Q given by its float64 bytes (None for the identity), cached."""
+    q = np.frombuffer(frame, dtype=np.float64).reshape(3, 3)
+    if np.array_equal(q, np.eye(3)):
+        return None
+    out = rotation_blocks(q, order).T
+    out.setflags(write=False)
+    return out
+
+
+def project_latlong_polar(data: np.ndarray, order: int, *, backend: str = "drjit") -> np.ndarray:
+    """Exact coefficients ((L+1)², C) of the bilinear map in its polar frame."""
+    h, w, _ = data.shape
+    cos_s, sin_s = row_fourier_sums(data, order, backend=backend)
+    weights = _weights_by_m(h, order)  # (m, l, H)
+    factor = _phi_factors(w, order)[:, None, None]
+    cos_int = (weights @ np.moveaxis(cos_s, 1, 0)) * factor  # (m, l, C)
+    sin_int = (weights @ np.moveaxis(sin_s, 1, 0)) * factor
+    ls, ms, is_sin = _coefficient_layout(order)
+    return np.where(is_sin[:, None], sin_int[ms, ls], cos_int[ms, ls])
 
 
 def project_latlong(envmap: LatLongEnvMap, order: int, *, backend: str = "drjit") -> np.ndarray:
     """Exact radiance coefficients of a lat-long map in shref's world frame (identity).
 
     f(d) = Σ c^polar_k Y_k(P M^T d) with M = to_world and P the Mitsuba-to-polar map, so
-    the world coefficients are D(P M^T)^T c^polar (see :func:`~shref.sh.rotation.change_frame`).
+    the world coefficients are D(P M^T)^T c^polar (see :func:`~shref.sh.rotation.change_frame`;
+    D is cached per frame and order).
     """
     polar = project_latlong_polar(envmap.data, order, backend=backend)
-    return change_frame(polar, MITSUBA_TO_POLAR @ envmap.to_world.T)
+    frame = np.ascontiguousarray(MITSUBA_TO_POLAR @ envmap.to_world.T, dtype=np.float64)
+    d_t = _frame_matrix(frame.tobytes(), order)
+    return polar if d_t is None else d_t @ polar
