@@ -12,9 +12,10 @@ Kernel layout (chosen by measurement, see ``docs/performance.md``):
   lane k of a row reads the float32 texels k, k + P, k + 2P, … of the row's flat
   (W·C) storage, P = ``lanes_per_row``·C, so that neighbouring SIMD lanes read
   neighbouring memory (the map is read once, in order);
-* even W: the pixel pairs j and j + W/2 are folded first, since
-  cos/sin(m(φ + π)) = (−1)^m cos/sin(mφ): even m use L_j + L_{j+W/2}, odd m use
-  L_j − L_{j+W/2}, which halves the work;
+* the row is folded first by its symmetries: for even W, cos/sin(m(φ + π)) =
+  (−1)^m cos/sin(mφ), so even m use L_j + L_{j+W/2} and odd m L_j − L_{j+W/2}; for
+  W divisible by 4 the quarter turn φ + π/2 is folded too (m ≡ 0, 2 mod 4 use sums,
+  odd m mix cos and sin of the two differences), which cuts the work ~3x;
 * cos/sin(φ) advance by an exact-angle rotation per loop step and cos/sin(mφ) follow the
   Chebyshev recurrence T_{m+1} = 2 cos φ T_m − T_{m-1}; texels are widened to float64
   and every product is accumulated in float64 (rounding error ~1e-14 relative);
@@ -40,7 +41,7 @@ def _kernel(ns, texels, rows: int, width: int, channels: int, order: int, lanes_
     """Trace and evaluate the kernel on one tile; returns 2L+1 float64 arrays (rows·P)."""
     import drjit as dr
 
-    fold = 2 if width % 2 == 0 else 1
+    fold = 4 if width % 4 == 0 else (2 if width % 2 == 0 else 1)
     span = width // fold  # pixels each lane family walks
     p = lanes_per_row * channels
     idx = dr.arange(ns.UInt32, rows * p)
@@ -48,7 +49,7 @@ def _kernel(ns, texels, rows: int, width: int, channels: int, order: int, lanes_
     base = (idx // p) * dr.opaque(ns.UInt32, width * channels)
     end = dr.opaque(ns.UInt32, span * channels)
     step = dr.opaque(ns.UInt32, p)
-    second = dr.opaque(ns.UInt32, span * channels)
+    offset = dr.opaque(ns.UInt32, span * channels)  # texels between folded pixels
     delta = 2.0 * math.pi / width
     phi = (ns.Float64(k // channels) + 0.5) * dr.opaque(ns.Float64, delta)
     s, c = dr.sincos(phi)
@@ -61,13 +62,17 @@ def _kernel(ns, texels, rows: int, width: int, channels: int, order: int, lanes_
 
     def body(i, c, s, *acc):
         acc = list(acc)
-        v = ns.Float64(dr.gather(ns.Float32, texels, base + i))
-        if fold == 2:
-            w2 = ns.Float64(dr.gather(ns.Float32, texels, base + i + second))
-            even, odd = v + w2, v - w2
+        v = [ns.Float64(dr.gather(ns.Float32, texels, base + i + q * offset))
+             for q in range(fold)]
+        # folded[r] pairs with m ≡ r (mod fold); quarter turns mix cos and sin (fold 4)
+        if fold == 4:
+            a, b, cc, d = v[0] + v[2], v[0] - v[2], v[1] + v[3], v[1] - v[3]
+            folded = {0: a + cc, 2: a - cc}
+        elif fold == 2:
+            folded = {0: v[0] + v[1], 1: v[0] - v[1]}
         else:
-            even = odd = v
-        acc[0] = acc[0] + even
+            folded = {0: v[0]}
+        acc[0] = acc[0] + folded[0]
         two_c = c + c
         c_prev, s_prev = ns.Float64(1.0), ns.Float64(0.0)
         c_m, s_m = c, s
@@ -75,9 +80,14 @@ def _kernel(ns, texels, rows: int, width: int, channels: int, order: int, lanes_
             if m > 1:
                 c_m, c_prev = dr.fma(two_c, c_m, -c_prev), c_m
                 s_m, s_prev = dr.fma(two_c, s_m, -s_prev), s_m
-            val = odd if m % 2 else even
-            acc[2 * m - 1] = dr.fma(val, c_m, acc[2 * m - 1])
-            acc[2 * m] = dr.fma(val, s_m, acc[2 * m])
+            if fold == 4 and m % 2 == 1:
+                sign = 1.0 if m % 4 == 1 else -1.0  # cos/sin(x + mπ/2) for m ≡ 1, 3
+                acc[2 * m - 1] = dr.fma(b, c_m, dr.fma(-sign * d, s_m, acc[2 * m - 1]))
+                acc[2 * m] = dr.fma(b, s_m, dr.fma(sign * d, c_m, acc[2 * m]))
+            else:
+                val = folded[m % fold]
+                acc[2 * m - 1] = dr.fma(val, c_m, acc[2 * m - 1])
+                acc[2 * m] = dr.fma(val, s_m, acc[2 * m])
         c, s = c * rot_c - s * rot_s, s * rot_c + c * rot_s
         return (i + step, c, s, *acc)
 
