@@ -41,6 +41,7 @@ __all__ = [
     "CaseResult",
     "register_case",
     "timing",
+    "interleaved_timings",
     "machine_info",
     "run_bench",
     "format_markdown",
@@ -107,6 +108,29 @@ def timing(fn: Callable[[], object], repeat: int, *, warmup: int = 1) -> dict:
             "max": float(max(times)), "runs": len(times)}
 
 
+def interleaved_timings(fns: dict[str, Callable[[], object]], repeat: int, *,
+                        rounds: int = 3) -> dict[str, dict]:
+    """:func:`timing` of several functions, in ``rounds`` interleaved series.
+
+    Each round runs, for every function in turn, one untimed call and then a series of
+    ceil(repeat / rounds) timed calls, so a burst of load from other processes hits all
+    contenders alike while each series still measures steady (warm) calls; the first call
+    after another library ran (thread pools waking, caches refilled) is the untimed one.
+    """
+    rounds = max(1, min(rounds, repeat))
+    per_round = -(-max(1, repeat) // rounds)
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            fn()
+            for _ in range(per_round):
+                t0 = time.perf_counter()
+                fn()
+                times[k].append((time.perf_counter() - t0) * 1e3)
+    return {k: {"median": float(np.median(v)), "min": float(min(v)), "max": float(max(v)),
+                "runs": len(v)} for k, v in times.items()}
+
+
 def _cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -164,28 +188,26 @@ def _test_map(height: int, width: int, seed: int = 0) -> np.ndarray:
     return (sky + 0.25 * rng.random((height, width, 3), dtype=np.float32)).astype(np.float32)
 
 
-def _ducc0_timing(data: np.ndarray, order: int, ctx: BenchContext) -> tuple[dict, str]:
-    """Fastest of ducc0 ``sht.analysis_2d`` float32 / float64, all channels; (timing, dtype).
+def _ducc0_calls(data: np.ndarray, order: int, threads: int) -> dict[str, Callable]:
+    """ducc0 ``sht.analysis_2d`` of all channels, float32 and float64 input; name -> call.
 
     Geometry "CC" (first and last ring on the poles, like Mitsuba), phi0 = π/W (Mitsuba's
-    first column centre); planar per-channel copies are made outside the timing.
+    first column centre); the planar per-channel copies are made here, outside the timing.
     """
     import ducc0
 
     h, w, nc = data.shape
-    best = None
+    calls = {}
     for dtype in (np.float32, np.float64):
         planes = [np.ascontiguousarray(data[:, :, c], dtype=dtype)[None] for c in range(nc)]
 
         def call(planes=planes):
             for p in planes:
                 ducc0.sht.analysis_2d(map=p, spin=0, lmax=order, geometry="CC",
-                                      phi0=math.pi / w, nthreads=ctx.threads)
+                                      phi0=math.pi / w, nthreads=threads)
 
-        t = timing(call, ctx.repeat)
-        if best is None or t["median"] < best[0]["median"]:
-            best = (t, np.dtype(dtype).name)
-    return best
+        calls[f"ducc0_{np.dtype(dtype).name}"] = call
+    return calls
 
 
 @register_case("latlong_exact", "Exact projection of the bilinear lat-long map (RGB float32)")
@@ -198,31 +220,35 @@ def _case_latlong(ctx: BenchContext) -> CaseResult:
     orders = (2, 4) if ctx.quick else (2, 4, 8, 16)
     data = _test_map(h, w)
     env = LatLongEnvMap(data)
-    floor = timing(lambda: data.sum(), ctx.repeat)
     rows, targets = [], []
     for order in orders:
-        shref_t = timing(lambda order=order: project_latlong(env, order), ctx.repeat)
-        kernel_t = timing(lambda order=order: row_fourier_sums_drjit(data, order), ctx.repeat)
+        t = interleaved_timings({
+            "shref": lambda order=order: project_latlong(env, order),
+            "kernel": lambda order=order: row_fourier_sums_drjit(data, order),
+            "floor": lambda: data.sum(),
+            **_ducc0_calls(data, order, ctx.threads),
+        }, ctx.repeat)
+        ducc_dtype = min(("float32", "float64"), key=lambda d: t[f"ducc0_{d}"]["median"])
+        ducc_t = t[f"ducc0_{ducc_dtype}"]
         t0 = time.perf_counter()
         reference = project_latlong(env, order, backend="numpy")
         numpy_ms = (time.perf_counter() - t0) * 1e3
         fast = project_latlong(env, order)
         rel = float(np.abs(fast - reference).max() / np.abs(reference).max())
-        ducc_t, ducc_dtype = _ducc0_timing(data, order, ctx)
-        ratio = shref_t["median"] / ducc_t["median"]
+        ratio = t["shref"]["median"] / ducc_t["median"]
+        floor_ratio = t["shref"]["median"] / t["floor"]["median"]
         rows.append({
-            "order": order, "shref_ms": shref_t, "row_sums_kernel_ms": kernel_t,
+            "order": order, "shref_ms": t["shref"], "row_sums_kernel_ms": t["kernel"],
             "ducc0_analysis_2d_ms": ducc_t, "ducc0_dtype": ducc_dtype,
             "ratio_shref_over_ducc0": ratio,
-            "numpy_floor_ms": floor, "ratio_shref_over_floor": shref_t["median"] / floor["median"],
+            "numpy_floor_ms": t["floor"], "ratio_shref_over_floor": floor_ratio,
             "numpy_reference_ms": numpy_ms, "max_rel_diff_vs_numpy_reference": rel,
         })
         targets.append({"target": f"order {order}: shref / ducc0 <= 1.0", "value": ratio,
                         "met": bool(ratio <= 1.0)})
         if order == 2:
-            r = shref_t["median"] / floor["median"]
             targets.append({"target": "order 2: shref / numpy sum (memory floor) <= 3.0",
-                            "value": r, "met": bool(r <= 3.0)})
+                            "value": floor_ratio, "met": bool(floor_ratio <= 3.0)})
     ns = array_namespace()
     notes = [
         f"map {w}x{h}x3 float32 (seeded sky + noise); shref = quadrature.project_latlong "
@@ -231,7 +257,8 @@ def _case_latlong(ctx: BenchContext) -> CaseResult:
         "channel, the faster of float32/float64 input; planar copies made outside the timing; "
         "ducc0 assumes a band-limited map, shref integrates the bilinear one exactly",
         "numpy floor = data.sum() over the same array; numpy reference = the float64 einsum "
-        "path (backend='numpy'), one run",
+        "path (backend='numpy'), one run; shref, its row-sum kernel alone, the floor and "
+        "ducc0 are timed in 3 interleaved rounds of warm series (see interleaved_timings)",
     ]
     return CaseResult(rows, notes, targets)
 
