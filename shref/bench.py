@@ -304,7 +304,8 @@ def _case_jit(ctx: BenchContext) -> CaseResult:
         "compiled/disk-loaded counts and the recompile check come from dr.kernel_history(): "
         "'new_map_recompiled' is true if projecting a second, different map of the same size "
         "launched any kernel that missed the in-memory cache",
-        f"process start + import shref + variant: {runs['cold']['import_ms']:.0f} ms (cold), "
+        "first call = trace + compile or load the kernel + θ-weight table for (H, L) + run",
+        f"select_variant + imports in the probe: {runs['cold']['import_ms']:.0f} ms (cold), "
         f"{runs['warm']['import_ms']:.0f} ms (warm), not included above",
     ]
     targets = [{"target": "no recompilation when only the map changes",
@@ -321,17 +322,25 @@ def _case_memory(ctx: BenchContext) -> CaseResult:
                             "threads": ctx.threads})
     limit = 8.0
     rows = [{"map": f"{w}x{h}x3 float32", "map_gib": res["map_gib"], "order": o["order"],
-             "time_ms": o["ms"]} for o in res["orders"]]
+             "first_call_ms": o["first_ms"], "second_call_ms": o["warm_ms"]}
+            for o in res["orders"]]
     rows.append({"map": "peak RSS of the process (GiB)", "map_gib": res["peak_rss_gib"],
-                 "order": "all", "time_ms": None})
+                 "order": "all"})
     notes = [
         "fresh process: builds the map (float32, C-contiguous, read in place by Dr.Jit), "
-        "projects it, reports ru_maxrss (includes the map itself, Python, Mitsuba, LLVM)",
+        "projects it twice per order (the first call includes the θ-weight table for this "
+        "height and loading the kernel), reports ru_maxrss (includes the map itself, Python, "
+        "Mitsuba, LLVM); rows are streamed through the kernel in tiles of 2^25 texels",
         f"peak RSS before projecting (map + imports): {res['rss_before_gib']:.2f} GiB",
     ]
     targets = [{"target": f"peak memory <= {limit:g} GiB", "value": res["peak_rss_gib"],
                 "met": bool(res["peak_rss_gib"] <= limit)}]
     return CaseResult(rows, notes, targets)
+
+
+def _numpy_runs(ctx: BenchContext) -> int:
+    """Timed runs of the (slow) numpy comparisons: fewer than ``repeat``."""
+    return min(ctx.repeat, 3)
 
 
 @register_case("cubemap", "Cube map 6x512² projection vs numpy")
@@ -342,44 +351,50 @@ def _case_cubemap(ctx: BenchContext) -> CaseResult:
     from .envmap.cube import CubeEnvMap
 
     n = 64 if ctx.quick else 512
-    rng = np.random.default_rng(0)
-    faces = rng.random((6, n, n, 3), dtype=np.float32)
-    env = CubeEnvMap(faces)
+    env = CubeEnvMap(np.random.default_rng(0).random((6, n, n, 3), dtype=np.float32))
     rows = []
     for order in ((2,) if ctx.quick else (2, 8)):
-        t = {b: timing(lambda b=b, order=order: env.project_quadrature(order, backend=b),
-                       ctx.repeat if b == "drjit" else min(ctx.repeat, 3))
-             for b in ("drjit", "numpy")}
+        t = {"drjit": timing(lambda order=order: env.project_quadrature(order), ctx.repeat),
+             "numpy": timing(lambda order=order: env.project_quadrature(order, backend="numpy"),
+                             _numpy_runs(ctx), warmup=0)}
         texels = 6 * n * n
         rows.append({"order": order, "drjit_ms": t["drjit"], "numpy_ms": t["numpy"],
                      "drjit_Mtexel_per_s": texels / t["drjit"]["median"] / 1e3,
                      "numpy_Mtexel_per_s": texels / t["numpy"]["median"] / 1e3,
                      "speedup": t["numpy"]["median"] / t["drjit"]["median"]})
-    return CaseResult(rows, [f"6x{n}x{n}x3 float32 faces, seeded noise"])
+    return CaseResult(rows, [
+        f"6x{n}x{n}x3 float32 faces, seeded noise; CubeEnvMap.project_quadrature (the exact "
+        "integral of the nearest-texel cube function), backend drjit vs numpy (same rule); "
+        "numpy timed without warm-up"])
 
 
 @register_case("montecarlo", "Monte Carlo projection (10^6, 10^7 samples) vs numpy")
 def _case_montecarlo(ctx: BenchContext) -> CaseResult:
-    from .sh.project import PROJECTION_METHODS, project
-
-    if importlib.util.find_spec("shref.sh.montecarlo") is None \
-            or "montecarlo" not in PROJECTION_METHODS:
+    if importlib.util.find_spec("shref.sh.montecarlo") is None:
         raise BenchSkipped("Monte Carlo projection is not in this branch yet "
                            "(shref.sh.montecarlo, branch `mcwin`)")
     from .envmap.latlong import LatLongEnvMap
+    from .sh.montecarlo import project_montecarlo
 
     env = LatLongEnvMap(_test_map(*((128, 256) if ctx.quick else (1024, 2048))))
     rows = []
     for samples in ((10**4,) if ctx.quick else (10**6, 10**7)):
-        t = {b: timing(lambda b=b, samples=samples: project(
-            env, 2, method="montecarlo", samples=samples, seed=0, backend=b),
-            ctx.repeat if b == "drjit" else min(ctx.repeat, 3)) for b in ("drjit", "numpy")}
+        def run(backend, samples=samples):
+            return project_montecarlo(env, 2, samples=samples, seed=0, backend=backend,
+                                      progress=False)
+
+        t = {"drjit": timing(lambda: run("drjit"), ctx.repeat),
+             "numpy": timing(lambda: run("numpy"), 1 if samples >= 10**7 else _numpy_runs(ctx),
+                             warmup=0)}
         rows.append({"samples": samples, "order": 2, "drjit_ms": t["drjit"],
                      "numpy_ms": t["numpy"],
                      "drjit_Msample_per_s": samples / t["drjit"]["median"] / 1e3,
                      "numpy_Msample_per_s": samples / t["numpy"]["median"] / 1e3,
                      "speedup": t["numpy"]["median"] / t["drjit"]["median"]})
-    return CaseResult(rows, ["lat-long map, order 2, seed 0, same estimator in both backends"])
+    return CaseResult(rows, [
+        "lat-long map of the exact case's size, order 2, seed 0, default sampling; "
+        "project_montecarlo backend drjit vs numpy (the same estimator and sample points); "
+        "numpy timed without warm-up, one run at 10^7"])
 
 
 @register_case("reference_render", "Reference render: cost per sample, noise, vs Mitsuba direct")
@@ -582,7 +597,11 @@ def _probe_memory(args: dict) -> dict:
     for order in args["orders"]:
         t0 = time.perf_counter()
         project_latlong(env, order)
-        orders.append({"order": order, "ms": (time.perf_counter() - t0) * 1e3})
+        first = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        project_latlong(env, order)
+        orders.append({"order": order, "first_ms": first,
+                       "warm_ms": (time.perf_counter() - t0) * 1e3})
     return {"map_gib": data.nbytes / gib, "rss_before_gib": before, "peak_rss_gib": peak(),
             "orders": orders}
 

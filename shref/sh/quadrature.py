@@ -133,7 +133,7 @@ def _coefficient_layout(order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     """(l, |m|, m < 0) of every SH index l(l+1)+m, for gathering the (m, l) integrals."""
     k = coefficient_count(order)
     ls, ms, is_sin = np.zeros(k, int), np.zeros(k, int), np.zeros(k, bool)
-    for l in range(order + 1):  # noqa: E741
+    for l in range(order + 1):
         for mm in range(-l, l + 1):
             i = sh_index(l, mm)
             ls[i], ms[i], is_sin[i] = l, abs(mm), mm < 0

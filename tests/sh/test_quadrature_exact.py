@@ -135,7 +135,7 @@ def test_basis_sums_match_ducc0_adjoint_synthesis(llvm_variant):
     cos_s, sin_s = row_fourier_sums_drjit(data, order)
     p = legendre_table(theta, order)  # (H, l, m)
     ours = np.zeros((coefficient_count(order), 3))
-    for l in range(order + 1):  # noqa: E741
+    for l in range(order + 1):
         for m in range(l + 1):
             k = 1.0 if m == 0 else math.sqrt(2.0)
             ours[sh_index(l, m)] = k * np.einsum("i,i,ic->c", omega, p[:, l, m], cos_s[:, m])
@@ -151,7 +151,7 @@ def test_basis_sums_match_ducc0_adjoint_synthesis(llvm_variant):
             map=data[:, :, c].astype(np.float64).reshape(1, -1), lmax=order, spin=0,
             nthreads=1, **ring)[0]
         for m in range(order + 1):
-            for l in range(m, order + 1):  # noqa: E741
+            for l in range(m, order + 1):
                 a = alm[m * (2 * order + 1 - m) // 2 + l]  # healpy-style (l, m) index
                 # real SH with CS phase: Y_l,m = √2 Re Y_lm, Y_l,-m = √2 Im Y_lm, and
                 # alm = Σ f conj(Y_lm): Re alm pairs with cos, -Im alm with sin
