@@ -402,8 +402,51 @@ def _case_reference(ctx: BenchContext) -> CaseResult:
     if importlib.util.find_spec("shref.reference") is None:
         raise BenchSkipped("the reference renderer is not in this branch yet "
                            "(shref.reference, branch `reference`)")
-    raise BenchSkipped("shref.reference is present but this bench case has not been "
-                       "written against its API yet")
+    import mitsuba as mi
+
+    from .envmap.latlong import LatLongEnvMap
+    from .reference import load_scene, render_reference
+
+    side = 32 if ctx.quick else 128
+    env = LatLongEnvMap(_test_map(128, 256))
+    direct = mi.load_dict({"type": "direct"})
+    scene = load_scene("sphere", env, resolution=(side, side))
+    rows = []
+    for spp in ((4,) if ctx.quick else (16, 64)):
+        ref = render_reference("sphere", env, None, spp=spp, resolution=(side, side),
+                               cache=False, progress=False)  # untimed: compile
+        t0 = time.perf_counter()
+        ref = render_reference("sphere", env, None, spp=spp, resolution=(side, side),
+                               cache=False, progress=False)
+        ref_s = (time.perf_counter() - t0) / 2.0  # two independent renders per call
+        mi.render(scene, integrator=direct, spp=spp, seed=0)  # untimed: compile
+        t0 = time.perf_counter()
+        a = np.array(mi.render(scene, integrator=direct, spp=spp, seed=1))[..., :3]
+        b = np.array(mi.render(scene, integrator=direct, spp=spp, seed=2))[..., :3]
+        direct_s = (time.perf_counter() - t0) / 2.0
+        covered = ref.mask >= 1.0  # pixels fully on the sphere: both estimate E/π there
+        # variance of a pixel mean from two independent renders: E[(a - b)²] / 2
+        ref_var = float(np.mean((ref.shadowed[0] - ref.shadowed[1])[covered] ** 2) / 2.0)
+        dir_var = float(np.mean((a - b)[covered] ** 2) / 2.0)
+        samples = side * side * spp
+        rows.append({
+            "spp": spp, "pixels": side * side,
+            "reference_ms_per_render": ref_s * 1e3, "direct_ms_per_render": direct_s * 1e3,
+            "reference_ns_per_sample": ref_s / samples * 1e9,
+            "direct_ns_per_sample": direct_s / samples * 1e9,
+            "reference_noise_rms": math.sqrt(ref_var), "direct_noise_rms": math.sqrt(dir_var),
+            "reference_mean": float(ref.shadowed[:, covered].mean()),
+            "direct_mean": float(((a + b) / 2.0)[covered].mean()),
+            "efficiency_reference_over_direct": (dir_var * direct_s) / (ref_var * ref_s),
+        })
+    notes = [
+        f"scene 'sphere', {side}x{side} px, map 256x128 (seeded sky + noise); reference = "
+        "render_reference (two independent renders per call, shadowed + unshadowed + normal "
+        "AOVs), direct = Mitsuba's 'direct' integrator on the same scene, two seeds",
+        "noise = rms over fully covered pixels of the pixel-mean standard deviation, from "
+        "the two independent renders; efficiency = 1 / (variance x time per render)",
+    ]
+    return CaseResult(rows, notes)
 
 
 @register_case("cuda", "Exact lat-long projection on cuda_ad_rgb")
