@@ -293,6 +293,7 @@ def _case_jit(ctx: BenchContext) -> CaseResult:
             "order": order,
             "first_call_cold_disk_ms": cold["first_ms"],
             "compiled_kernels_cold": cold["compiled"],
+            "llvm_compile_ms_cold": cold["compile_ms"],
             "first_call_warm_disk_ms": warm["first_ms"],
             "disk_loaded_kernels_warm": warm["from_disk"],
             "warm_ms": warm["warm_ms"],
@@ -603,8 +604,10 @@ def _probe_jit(args: dict) -> dict:
             hist2 = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
         out[str(order)] = {
             "first_ms": first,
-            "compiled": sum(1 for k in hist if not k["cache_hit"] and not k["cache_disk"]),
-            "from_disk": sum(1 for k in hist if not k["cache_hit"] and k["cache_disk"]),
+            # Dr.Jit 1.5 reports a disk-cache load as cache_hit = cache_disk = 1
+            "compiled": sum(1 for k in hist if not k["cache_hit"]),
+            "from_disk": sum(1 for k in hist if k["cache_hit"] and k["cache_disk"]),
+            "compile_ms": sum(float(k.get("backend_time") or 0.0) for k in hist),
             "warm_ms": warm,
             "new_map_recompiled": any(not k["cache_hit"] for k in hist2),
         }

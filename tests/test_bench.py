@@ -41,6 +41,7 @@ def test_bench_quick_writes_valid_report(tmp_path, capsys):
     assert all(r["max_rel_diff_vs_numpy_reference"] < 1e-12 for r in exact)
     jit = doc["cases"]["jit_first_call"]["rows"]
     assert all(r["compiled_kernels_cold"] >= 1 for r in jit)  # the HOME cache started empty
+    assert all(r["disk_loaded_kernels_warm"] >= 1 for r in jit)  # and the second run used it
     assert not any(r["new_map_recompiled"] for r in jit)
     md = (out / "bench.md").read_text()
     assert md.startswith("# shref bench") and "latlong_exact" in md
