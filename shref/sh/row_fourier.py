@@ -101,7 +101,7 @@ def row_fourier_sums_drjit(
     data: np.ndarray,
     order: int,
     *,
-    lanes_per_row: int = 16,
+    lanes_per_row: int = 8,
     tile_texels: int = 1 << 25,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Row Fourier sums C, S of shape (H, L+1, C), float64, computed by Dr.Jit.
