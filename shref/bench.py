@@ -356,8 +356,9 @@ def _case_cubemap(ctx: BenchContext) -> CaseResult:
     rows = []
     for order in ((2,) if ctx.quick else (2, 8)):
         t = {"drjit": timing(lambda order=order: env.project_quadrature(order), ctx.repeat),
+             # the numpy rule takes ~5 s (order 2) to ~100 s (order 8) here: one run
              "numpy": timing(lambda order=order: env.project_quadrature(order, backend="numpy"),
-                             _numpy_runs(ctx), warmup=0)}
+                             1, warmup=0)}
         texels = 6 * n * n
         rows.append({"order": order, "drjit_ms": t["drjit"], "numpy_ms": t["numpy"],
                      "drjit_Mtexel_per_s": texels / t["drjit"]["median"] / 1e3,
@@ -366,7 +367,7 @@ def _case_cubemap(ctx: BenchContext) -> CaseResult:
     return CaseResult(rows, [
         f"6x{n}x{n}x3 float32 faces, seeded noise; CubeEnvMap.project_quadrature (the exact "
         "integral of the nearest-texel cube function), backend drjit vs numpy (same rule); "
-        "numpy timed without warm-up"])
+        "numpy: one run without warm-up"])
 
 
 @register_case("montecarlo", "Monte Carlo projection (10^6, 10^7 samples) vs numpy")
