@@ -16,6 +16,13 @@ __all__ = ["main", "COMMANDS"]
 #: subcommand name -> module (relative to shref.cli)
 COMMANDS = {
     "project": ".project",
+    "export": ".export",
+    "import": ".import_",
+    "diagnose": ".diagnose",
+    "render": ".render",
+    "report": ".report",
+    "recommend": ".recommend",
+    "gate": ".gate",
     "bench": ".bench",
 }
 
