@@ -131,6 +131,19 @@ def interleaved_timings(fns: dict[str, Callable[[], object]], repeat: int, *,
                 "runs": len(v)} for k, v in times.items()}
 
 
+def _has_module(name: str) -> bool:
+    """True if shref's subpackage ``name`` exists in *this* shref tree.
+
+    An editable install's import finder can resolve a submodule from another checkout;
+    a case must not bench code that is not part of the tree it reports on.
+    """
+    spec = importlib.util.find_spec(name)
+    if spec is None or spec.origin is None:
+        return False
+    root = Path(__file__).resolve().parent
+    return Path(spec.origin).resolve().is_relative_to(root)
+
+
 def _cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -346,7 +359,7 @@ def _numpy_runs(ctx: BenchContext) -> int:
 
 @register_case("cubemap", "Cube map 6x512² projection vs numpy")
 def _case_cubemap(ctx: BenchContext) -> CaseResult:
-    if importlib.util.find_spec("shref.envmap.cube") is None:
+    if not _has_module("shref.envmap.cube"):
         raise BenchSkipped("cube maps are not in this branch yet (shref.envmap.cube, "
                            "branch `envmaps`)")
     from .envmap.cube import CubeEnvMap
@@ -372,7 +385,7 @@ def _case_cubemap(ctx: BenchContext) -> CaseResult:
 
 @register_case("montecarlo", "Monte Carlo projection (10^6, 10^7 samples) vs numpy")
 def _case_montecarlo(ctx: BenchContext) -> CaseResult:
-    if importlib.util.find_spec("shref.sh.montecarlo") is None:
+    if not _has_module("shref.sh.montecarlo"):
         raise BenchSkipped("Monte Carlo projection is not in this branch yet "
                            "(shref.sh.montecarlo, branch `mcwin`)")
     from .envmap.latlong import LatLongEnvMap
@@ -401,7 +414,7 @@ def _case_montecarlo(ctx: BenchContext) -> CaseResult:
 
 @register_case("reference_render", "Reference render: cost per sample, noise, vs Mitsuba direct")
 def _case_reference(ctx: BenchContext) -> CaseResult:
-    if importlib.util.find_spec("shref.reference") is None:
+    if not _has_module("shref.reference"):
         raise BenchSkipped("the reference renderer is not in this branch yet "
                            "(shref.reference, branch `reference`)")
     import mitsuba as mi
