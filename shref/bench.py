@@ -428,17 +428,19 @@ def _case_reference(ctx: BenchContext) -> CaseResult:
     scene = load_scene("sphere", env, resolution=(side, side))
     rows = []
     for spp in ((4,) if ctx.quick else (16, 64)):
-        ref = render_reference("sphere", env, None, spp=spp, resolution=(side, side),
-                               cache=False, progress=False)  # untimed: compile
-        t0 = time.perf_counter()
-        ref = render_reference("sphere", env, None, spp=spp, resolution=(side, side),
-                               cache=False, progress=False)
-        ref_s = (time.perf_counter() - t0) / 2.0  # two independent renders per call
-        mi.render(scene, integrator=direct, spp=spp, seed=0)  # untimed: compile
-        t0 = time.perf_counter()
+        def reference(spp=spp):
+            return render_reference("sphere", env, None, spp=spp, resolution=(side, side),
+                                    cache=False, progress=False)
+
+        runs = min(ctx.repeat, 3)
+        ref_t = timing(reference, runs)  # the warm-up call compiles
+        ref = reference()
+        dir_t = timing(lambda spp=spp: np.array(mi.render(scene, integrator=direct, spp=spp,
+                                                          seed=0)), runs)
         a = np.array(mi.render(scene, integrator=direct, spp=spp, seed=1))[..., :3]
         b = np.array(mi.render(scene, integrator=direct, spp=spp, seed=2))[..., :3]
-        direct_s = (time.perf_counter() - t0) / 2.0
+        ref_s = ref_t["median"] / 2e3  # seconds per render: two independent renders per call
+        direct_s = dir_t["median"] / 1e3
         covered = ref.mask >= 1.0  # pixels fully on the sphere: both estimate E/π there
         # variance of a pixel mean from two independent renders: E[(a - b)²] / 2
         ref_var = float(np.mean((ref.shadowed[0] - ref.shadowed[1])[covered] ** 2) / 2.0)
@@ -457,7 +459,8 @@ def _case_reference(ctx: BenchContext) -> CaseResult:
     notes = [
         f"scene 'sphere', {side}x{side} px, map 256x128 (seeded sky + noise); reference = "
         "render_reference (two independent renders per call, shadowed + unshadowed + normal "
-        "AOVs), direct = Mitsuba's 'direct' integrator on the same scene, two seeds",
+        "AOVs), direct = Mitsuba's 'direct' integrator on the same scene; times are medians "
+        f"of {min(ctx.repeat, 3)} warm calls, noise from two more seeds of each",
         "noise = rms over fully covered pixels of the pixel-mean standard deviation, from "
         "the two independent renders; efficiency = 1 / (variance x time per render)",
     ]
