@@ -346,6 +346,7 @@ def _case_memory(ctx: BenchContext) -> CaseResult:
         "height and loading the kernel), reports ru_maxrss (includes the map itself, Python, "
         "Mitsuba, LLVM); rows are streamed through the kernel in tiles of 2^25 texels",
         f"peak RSS before projecting (map + imports): {res['rss_before_gib']:.2f} GiB",
+        f"memory floor at this size: numpy data.sum() {_cell(res['numpy_sum_ms'])} ms",
     ]
     targets = [{"target": f"peak memory <= {limit:g} GiB", "value": res["peak_rss_gib"],
                 "met": bool(res["peak_rss_gib"] <= limit)}]
@@ -665,8 +666,9 @@ def _probe_memory(args: dict) -> dict:
         project_latlong(env, order)
         orders.append({"order": order, "first_ms": first,
                        "warm_ms": (time.perf_counter() - t0) * 1e3})
+    floor = timing(lambda: data.sum(), 3)
     return {"map_gib": data.nbytes / gib, "rss_before_gib": before, "peak_rss_gib": peak(),
-            "orders": orders}
+            "orders": orders, "numpy_sum_ms": floor}
 
 
 _PROBES = {"jit": _probe_jit, "memory": _probe_memory}
