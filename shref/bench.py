@@ -233,37 +233,39 @@ def _case_latlong(ctx: BenchContext) -> CaseResult:
     orders = (2, 4) if ctx.quick else (2, 4, 8, 16)
     data = _test_map(h, w)
     env = LatLongEnvMap(data)
+    has_ducc0 = importlib.util.find_spec("ducc0") is not None
     rows, targets = [], []
     for order in orders:
         t = interleaved_timings({
             "shref": lambda order=order: project_latlong(env, order),
             "kernel": lambda order=order: row_fourier_sums_drjit(data, order),
             "floor": lambda: data.sum(),
-            **_ducc0_calls(data, order, ctx.threads),
+            **(_ducc0_calls(data, order, ctx.threads) if has_ducc0 else {}),
         }, ctx.repeat)
-        ducc_dtype = min(("float32", "float64"), key=lambda d: t[f"ducc0_{d}"]["median"])
-        ducc_t = t[f"ducc0_{ducc_dtype}"]
         t0 = time.perf_counter()
         reference = project_latlong(env, order, backend="numpy")
         numpy_ms = (time.perf_counter() - t0) * 1e3
         fast = project_latlong(env, order)
         rel = float(np.abs(fast - reference).max() / np.abs(reference).max())
-        ratio = t["shref"]["median"] / ducc_t["median"]
         floor_ratio = t["shref"]["median"] / t["floor"]["median"]
-        rows.append({
-            "order": order, "shref_ms": t["shref"], "row_sums_kernel_ms": t["kernel"],
-            "ducc0_analysis_2d_ms": ducc_t, "ducc0_dtype": ducc_dtype,
-            "ratio_shref_over_ducc0": ratio,
-            "numpy_floor_ms": t["floor"], "ratio_shref_over_floor": floor_ratio,
-            "numpy_reference_ms": numpy_ms, "max_rel_diff_vs_numpy_reference": rel,
-        })
-        targets.append({"target": f"order {order}: shref / ducc0 <= 1.0", "value": ratio,
-                        "met": bool(ratio <= 1.0)})
+        row = {"order": order, "shref_ms": t["shref"], "row_sums_kernel_ms": t["kernel"]}
+        if has_ducc0:
+            ducc_dtype = min(("float32", "float64"), key=lambda d: t[f"ducc0_{d}"]["median"])
+            ratio = t["shref"]["median"] / t[f"ducc0_{ducc_dtype}"]["median"]
+            row.update({"ducc0_analysis_2d_ms": t[f"ducc0_{ducc_dtype}"],
+                        "ducc0_dtype": ducc_dtype, "ratio_shref_over_ducc0": ratio})
+            targets.append({"target": f"order {order}: shref / ducc0 <= 1.0", "value": ratio,
+                            "met": bool(ratio <= 1.0)})
+        row.update({"numpy_floor_ms": t["floor"], "ratio_shref_over_floor": floor_ratio,
+                    "numpy_reference_ms": numpy_ms, "max_rel_diff_vs_numpy_reference": rel})
+        rows.append(row)
         if order == 2:
             targets.append({"target": "order 2: shref / numpy sum (memory floor) <= 3.0",
                             "value": floor_ratio, "met": bool(floor_ratio <= 3.0)})
     ns = array_namespace()
-    notes = [
+    notes = [] if has_ducc0 else ["ducc0 is not installed (`pip install ducc0`, in shref's "
+                                  "test extras): no ducc0 comparison"]
+    notes += [
         f"map {w}x{h}x3 float32 (seeded sky + noise); shref = quadrature.project_latlong "
         f"(row sums in Dr.Jit {ns.__name__}, θ weights, frame rotation), float64 results",
         "ducc0 = sht.analysis_2d, geometry CC (rings on the poles), phi0 = π/W, one call per "
