@@ -176,3 +176,15 @@ def test_new_map_reuses_compiled_kernels(llvm_variant):
         history = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
     assert history, "the projection launched no Dr.Jit kernel"
     assert all(k["cache_hit"] for k in history)
+
+
+def test_new_size_with_same_fold_reuses_compiled_kernel(llvm_variant):
+    """Height and width are opaque: only (order, channels, W mod 4 fold) shape the kernel."""
+    import drjit as dr
+
+    row_fourier_sums_drjit(np.ones((16, 32, 3), np.float32), 6)
+    with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+        row_fourier_sums_drjit(np.ones((20, 64, 3), np.float32), 6)
+        row_fourier_sums_drjit(np.ones((7, 1024, 3), np.float32), 6)
+        history = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+    assert len(history) == 2 and all(k["cache_hit"] for k in history)
