@@ -306,6 +306,7 @@ def _case_jit(ctx: BenchContext) -> CaseResult:
         cold, warm = runs["cold"]["orders"][str(order)], runs["warm"]["orders"][str(order)]
         rows.append({
             "order": order,
+            "theta_table_ms": cold["theta_table_ms"],
             "first_call_cold_disk_ms": cold["first_ms"],
             "compiled_kernels_cold": cold["compiled"],
             "llvm_compile_ms_cold": cold["compile_ms"],
@@ -320,7 +321,8 @@ def _case_jit(ctx: BenchContext) -> CaseResult:
         "compiled/disk-loaded counts and the recompile check come from dr.kernel_history(): "
         "'new_map_recompiled' is true if projecting a second, different map of the same size "
         "launched any kernel that missed the in-memory cache",
-        "first call = trace + compile or load the kernel + θ-weight table for (H, L) + run",
+        "first call = trace + compile (cold) or load (warm) the kernel + run; the θ-weight "
+        "table for (H, L) (numpy, cached per process) is computed just before and shown apart",
         f"select_variant + imports in the probe: {runs['cold']['import_ms']:.0f} ms (cold), "
         f"{runs['warm']['import_ms']:.0f} ms (warm), not included above",
     ]
@@ -603,7 +605,7 @@ def _probe_jit(args: dict) -> dict:
 
     from ._backend import select_variant
     from .envmap.latlong import LatLongEnvMap
-    from .sh.quadrature import project_latlong
+    from .sh.quadrature import project_latlong, theta_weights
 
     select_variant(os.environ.get("SHREF_VARIANT", "llvm_ad_rgb"))
     dr.set_thread_count(args["threads"])
@@ -612,6 +614,9 @@ def _probe_jit(args: dict) -> dict:
     env2 = LatLongEnvMap(_test_map(args["height"], args["width"], seed=2))
     out = {}
     for order in args["orders"]:
+        t0 = time.perf_counter()
+        theta_weights(args["height"], order)  # numpy table, cached per (H, L): timed apart
+        theta_ms = (time.perf_counter() - t0) * 1e3
         with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
             t0 = time.perf_counter()
             project_latlong(env1, order)
@@ -623,6 +628,7 @@ def _probe_jit(args: dict) -> dict:
             project_latlong(env2, order)
             hist2 = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
         out[str(order)] = {
+            "theta_table_ms": theta_ms,
             "first_ms": first,
             # Dr.Jit 1.5 reports a disk-cache load as cache_hit = cache_disk = 1
             "compiled": sum(1 for k in hist if not k["cache_hit"]),
