@@ -8,8 +8,9 @@ traceback.
 from __future__ import annotations
 
 from os import PathLike
+from pathlib import Path
 
-__all__ = ["ShrefInputError"]
+__all__ = ["ShrefInputError", "read_text_file"]
 
 
 class ShrefInputError(ValueError):
@@ -27,3 +28,37 @@ class ShrefInputError(ValueError):
         self.path = None if path is None else str(path)
         self.problem = message
         super().__init__(f"{self.path}: {message}" if self.path else message)
+
+
+def read_text_file(path: str | PathLike, *, what: str = "file") -> tuple[Path, str]:
+    """Read a UTF-8 text file, or raise :class:`ShrefInputError` naming it and the problem.
+
+    Parameters
+    ----------
+    path
+        The file to read.
+    what
+        What the file is, for the message (``"no such gate file"``).
+
+    Returns
+    -------
+    tuple of (Path, str)
+        The path as a :class:`~pathlib.Path` and the file's text.
+
+    Raises
+    ------
+    ShrefInputError
+        If the file is missing, a directory, unreadable or not UTF-8 text.
+    """
+    p = Path(path)
+    try:
+        return p, p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ShrefInputError(f"no such {what}", p) from None
+    except IsADirectoryError:
+        raise ShrefInputError(f"is a directory, not a {what}", p) from None
+    except UnicodeDecodeError as exc:
+        raise ShrefInputError(f"cannot read {what}: not UTF-8 text ({exc.reason} at byte "
+                              f"{exc.start})", p) from None
+    except OSError as exc:
+        raise ShrefInputError(f"cannot read {what}: {exc.strerror or exc}", p) from None

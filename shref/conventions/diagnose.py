@@ -31,10 +31,11 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from os import PathLike
 
 import numpy as np
 
-from ..errors import ShrefInputError
+from ..errors import ShrefInputError, read_text_file
 from ..sh.basis import order_from_count
 from ..sh.coefficients import SHCoefficients
 from ..sh.irradiance import cosine_lobe_coefficients
@@ -324,7 +325,7 @@ def diagnose(theirs, reference: SHCoefficients, *, convention: str | Convention 
     return Diagnosis(best, next_best, ref_name, explained, tuple(diffs), message)
 
 
-def read_raw_coefficients(path, convention: str = "guess") -> np.ndarray:
+def read_raw_coefficients(path: str | PathLike, convention: str = "guess") -> np.ndarray:
     """Their numbers (K, 3) in slot order from a file.
 
     With a convention name, its own file form is read; with ``"guess"``: a JSON list of
@@ -335,15 +336,8 @@ def read_raw_coefficients(path, convention: str = "guess") -> np.ndarray:
     """
     import json
     import re
-    from pathlib import Path
 
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ShrefInputError("no such file", p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ShrefInputError(f"cannot read: {exc}", p) from None
+    p, text = read_text_file(path)
     if convention != "guess":
         from ..export.documents import DOCUMENT_FORMATS
         from . import get_convention

@@ -22,9 +22,8 @@ from __future__ import annotations
 
 import json
 from os import PathLike
-from pathlib import Path
 
-from ..errors import ShrefInputError
+from ..errors import ShrefInputError, read_text_file
 from .base import Convention
 
 __all__ = ["load_convention_file", "convention_from_dict"]
@@ -69,13 +68,7 @@ def convention_from_dict(doc: dict, *, path=None) -> Convention:
 
 def load_convention_file(path: str | PathLike) -> Convention:
     """Read a convention from ``.toml`` or ``.json``."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ShrefInputError("no such convention file", p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ShrefInputError(f"cannot read: {exc}", p) from None
+    p, text = read_text_file(path, what="convention file")
     if p.suffix.lower() == ".toml":
         try:
             import tomllib

@@ -33,7 +33,7 @@ from typing import Any
 import tomllib
 
 from .._parse import parse_resolution
-from ..errors import ShrefInputError
+from ..errors import ShrefInputError, read_text_file
 
 __all__ = ["GateCheck", "read_gate_file", "CHECK_KEYS", "REFERENCES"]
 
@@ -122,13 +122,7 @@ def read_gate_file(path: str | PathLike, *, metrics: tuple[str, ...] | None = No
     metrics
         Accepted metric names (the report's metric registry); None accepts any string.
     """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ShrefInputError("no such gate file", p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ShrefInputError(f"cannot read gate file: {exc}", p) from None
+    p, text = read_text_file(path, what="gate file")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 from os import PathLike
-from pathlib import Path
 
 import numpy as np
 
 from ..conventions import CONVENTIONS, get_convention
 from ..conventions.base import Convention, from_native, to_native
-from ..errors import ShrefInputError
+from ..errors import ShrefInputError, read_text_file
 from ..sh.coefficients import SHCoefficients
 from ..sh.rotation import change_frame
 from .documents import DOCUMENT_FORMATS
@@ -92,14 +91,8 @@ def import_coefficients(path: str | PathLike, convention: str | Convention) -> S
     JSON) override the convention's defaults. ``ShrefInputError`` names the file and the
     problem (malformed content, a count that is not (L+1)², an unknown convention).
     """
-    p = Path(path)
     name = FORMATS.get(convention, convention) if isinstance(convention, str) else convention
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ShrefInputError("no such file", p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ShrefInputError(f"cannot read: {exc}", p) from None
+    p, text = read_text_file(path)
     if name in SHADER_LANGUAGES:
         values, over = read_shader(text, p)
         conv = CONVENTIONS["shref"]
