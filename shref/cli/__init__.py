@@ -28,8 +28,7 @@ COMMANDS = {
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # usage errors: exit 2 with one clear line
-        self.print_usage(sys.stderr)
-        self.exit(2, f"shref: error: {message}\n")
+        self.exit(2, f"shref: error: {message} (see '{self.prog} --help')\n")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -32,6 +32,8 @@ def run(args) -> int:
     from ..sh import SAMPLINGS, project
     from ..sh.montecarlo import MonteCarloWarning
 
+    if args.order < 0:
+        raise ShrefInputError(f"--order must be >= 0, got {args.order}")
     method = args.method
     if args.sampling is not None:
         if method != "montecarlo":

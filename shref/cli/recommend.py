@@ -60,6 +60,10 @@ def run(args) -> int:
                               f"{', '.join(METRICS)}")
     if not args.tolerance > 0:
         raise ShrefInputError(f"--tolerance must be positive, got {args.tolerance}")
+    if args.max_order < 0:  # checked once here, not once per map of a folder
+        raise ShrefInputError(f"--max-order must be >= 0, got {args.max_order}")
+    if args.spp < 1:
+        raise ShrefInputError(f"--spp must be >= 1, got {args.spp}")
     resolution = parse_resolution(args.resolution)
     window = None if args.window in (None, "none") else args.window
     maps, folder = _expand(args.envmap)
