@@ -49,7 +49,13 @@ def test_window_comparison_uses_the_same_render(llvm_variant):
     rec = recommend("builtin:sun_sky", tolerance=0.15, max_order=4, spp=64,
                     resolution=(64, 64), window="hann")
     assert rec.windowed is not None and rec.window == "hann"
-    assert rec.window_changes_answer in (True, False)
+    # a windowed run was compared, so the answer is a bool, not None (was a tautology:
+    # `in (True, False)`)
+    assert isinstance(rec.window_changes_answer, bool)
+    # independent of the code: every window's band-0 factor is 1, so on the same render the
+    # order-0 error is identical, and Hann's band-1 factor is < 1, so orders >= 1 differ
+    assert rec.windowed.values[0] == rec.values[0]
+    assert all(rec.windowed.values[L] != rec.values[L] for L in range(1, 5))
     assert rec.windowed.noise_floor == rec.noise_floor
 
 
