@@ -29,7 +29,10 @@ def test_finds_a_library_by_itself(monkeypatch):
     monkeypatch.delenv("DRJIT_LIBLLVM_PATH", raising=False)
     path = _backend.llvm_library()
     assert os.path.isfile(path)
-    assert (_backend._llvm_version(path) or 99) >= 16
+    # without DRJIT_LIBLLVM_PATH only versioned names (libLLVM.so.N, libLLVM-N.so) are
+    # candidates, so the version must be known; `or 99` used to pass an unknown one
+    version = _backend._llvm_version(path)
+    assert version is not None and version >= 16, path
 
 
 def test_unknown_variant():
