@@ -136,9 +136,11 @@ def test_small_sun_terminator_error_and_ringing(constant_render, llvm_variant):
     # ...and it is at the terminator
     err = np.abs(r.sh[2] - 0.5 * (a + b))[sel].max(axis=1)
     assert abs(t[err.argmax()]) < 0.05
-    # ringing: min of the order-2 reconstruction is -0.03956 of the peak for δ = 1°
-    # (-0.03958 for a point); the peak itself carries the reference noise (< 1e-3 here)
-    assert m2["min_value_over_peak"] == pytest.approx(-0.03956, abs=1.5e-3)
+    # ringing: for a point source the order-2 reconstruction over the peak is
+    # (3/8 + 2t + 15/8 t²)/4 (Â_0..2 = π, 2π/3, π/4), minimal at t = -8/15: -19/480 =
+    # -0.039583; the 1° cap moves it by 2e-5 (-0.03956); the peak itself carries the
+    # reference noise (< 1e-3 here), so 1.5e-3
+    assert m2["min_value_over_peak"] == pytest.approx(-19 / 480, abs=1.5e-3)
     # error falls with order (even orders: odd bands of the clamped cosine vanish)
     errs = [got[L]["plain"]["max_abs_error_over_peak"] for L in (2, 4, 6, 8)]
     assert np.all(np.diff(errs) < 0), errs
