@@ -14,6 +14,8 @@ def test_project_builtin(tmp_path, capsys):
     assert main(["project", "builtin:constant?radiance=2", "--order", "3", "-o", str(out)]) == 0
     sh = load_coefficients(out)
     assert sh.order == 3
+    # c_00 = L·√(4π) exactly (exact quadrature; repr() JSON round trip is exact): float64
+    # rounding of the quadrature sum only
     np.testing.assert_allclose(sh.coefficients[0], 2 * np.sqrt(4 * np.pi), rtol=1e-14)
     assert "wrote" in capsys.readouterr().out
 

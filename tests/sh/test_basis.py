@@ -65,6 +65,7 @@ def test_poles_have_only_zonal_terms():
     assert np.abs(off).max() == 0.0
     # Y_l0(±z) = ±^l sqrt((2l+1)/4π) exactly (closed form of P_l(±1)).
     l = np.arange(17)
+    # 1e-13: ~100 float64 operations of the recurrence to band 16 (1.1e-16 each), 10x margin
     np.testing.assert_allclose(y[0, zonal], np.sqrt((2 * l + 1) / (4 * np.pi)), rtol=1e-13)
     np.testing.assert_allclose(y[1, zonal], (-1.0) ** l * np.sqrt((2 * l + 1) / (4 * np.pi)),
                                rtol=1e-13)
@@ -87,6 +88,7 @@ def test_drjit_recurrence_beyond_sh_eval(llvm_variant):
     order = 20
     out = real_sh_drjit(*(Float64(c) for c in d.T), order)
     got = np.stack([np.asarray(v) for v in out], axis=1)
+    # both float64, same recurrence to band 20 on O(1) values: rounding ~1e-14, 1e-12 margin
     np.testing.assert_allclose(got, real_sh(d, order), atol=1e-12)
 
 

@@ -69,6 +69,7 @@ def test_truncate_and_convert():
     assert np.array_equal(sh.truncated(2).coefficients, sh.coefficients[:9])
     n = np.array([[0.0, 0.0, 1.0]])
     e = sh.irradiance(n)
+    # exitant = E/π: one division per coefficient plus a 49-term sum, float64 rounding ~1e-15
     np.testing.assert_allclose(sh.converted("exitant").evaluate(n), e / np.pi, rtol=1e-14)
     with pytest.raises(ValueError, match="only radiance"):
         sh.converted("irradiance").converted("exitant")

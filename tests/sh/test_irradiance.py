@@ -16,6 +16,7 @@ from shref.sh.irradiance import cosine_lobe_coefficients
 def test_known_values():
     expected = [math.pi, 2 * math.pi / 3, math.pi / 4, 0, -math.pi / 24, 0, math.pi / 64, 0,
                 -5 * math.pi / 640]
+    # closed forms of a few float64 factors: rtol 1e-15 is ~5 ulp; atol 1e-16 for the zeros
     np.testing.assert_allclose(cosine_lobe_coefficients(8), expected, rtol=1e-15, atol=1e-16)
 
 
@@ -49,6 +50,8 @@ def test_polynomial_map_closed_form(order):
     expected = (np.pi * a + (2 * np.pi / 3) * n @ b
                 + (np.pi / 4) * (np.einsum("iic->c", c) + np.einsum("ni,ijc,nj->nc", n, c, n)))
     got = shref.irradiance(shref.project(env, order), n)
+    # exact at order >= 2 (quadrature exact for the degree-2 map): float64 rounding of O(5)
+    # values over <= 49-term sums, ~1e-14
     np.testing.assert_allclose(got, expected, atol=1e-13)
 
 
@@ -58,6 +61,8 @@ def test_polynomial_map_orders_below_two_are_wrong():
     n = np.array([[0.0, 1.0, 0.0]])
     e2 = shref.irradiance(shref.project(env, 2), n)
     e1 = shref.irradiance(shref.project(env, 1), n)
+    # band 2 adds (π/4)·(quadratic part) at +y: measured π/24 = 0.131 in the worst channel;
+    # 0.05 is far below that and far above rounding
     assert np.abs(e2 - e1).max() > 0.05
 
 

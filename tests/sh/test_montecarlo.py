@@ -116,7 +116,11 @@ def test_numpy_reference_same_points_same_estimate(sampling):
     b = project_montecarlo(env, 2, samples=1 << 14, seed=9, sampling=sampling, backend="numpy")
     scale = np.abs(a.coefficients).max()
     np.testing.assert_allclose(a.coefficients, b.coefficients, rtol=0, atol=1e-10 * scale)
-    np.testing.assert_allclose(a.standard_error, b.standard_error, rtol=1e-8)
+    # the SE is a difference of second moments (cancellation ~1e2 for this sun map), so it
+    # keeps ~1e-2 of the coefficients' 1e-10 agreement: 1e-8
+    # the SE comes from the same per-sample values: measured <= 7e-14 relative over the three
+    # samplings (was rtol=1e-8, unexplained); the coefficients' 1e-10 bound applies
+    np.testing.assert_allclose(a.standard_error, b.standard_error, rtol=1e-10)
     assert b.provenance["backend"] == "numpy"
 
 
@@ -169,6 +173,10 @@ def test_importance_pdf_is_exact():
     # and the Dr.Jit kernel uses the same cells: estimates agree with the numpy path
     a = project_montecarlo(env, 1, samples=1 << 12, seed=7)
     b = project_montecarlo(env, 1, samples=1 << 12, seed=7, backend="numpy")
+    # same points, float64 in both: a few ulps per sample over 2^12 samples (see
+    # test_numpy_reference_same_points_same_estimate)
+    # same points, float64 on both paths: measured 1.2e-13 relative; 1e-10 as in
+    # test_numpy_reference_same_points_same_estimate
     np.testing.assert_allclose(a.coefficients, b.coefficients, rtol=1e-10)
 
 
@@ -176,6 +184,8 @@ def test_constant_map_importance_is_uniform_and_exact():
     """Constant radiance: all cells weigh their solid angle, W = 4π, the ratio is exact."""
     env = LatLongEnvMap(np.full((17, 32, 3), 2.0, dtype=np.float32))
     sh = project_montecarlo(env, 2, samples=4096, seed=1)
+    # every sample carries L·Y00·(solid angle / mass) = the same value: measured exact (0
+    # error, 0 SE); the bounds allow float64 rounding of the 4096-term sums
     np.testing.assert_allclose(sh.coefficients[0], 2 * math.sqrt(4 * math.pi), rtol=1e-12)
     np.testing.assert_allclose(sh.standard_error[0], 0.0, atol=1e-10)
 
@@ -249,7 +259,8 @@ def test_cli_montecarlo(tmp_path, capsys):
     sh = load_coefficients(out)
     assert sh.standard_error is not None
     assert sh.provenance["sampling"] == "stratified" and sh.provenance["seed"] == 3
-    # constant map, equal-area strata: every stratum contributes exactly 2·Y00·4π/K
+    # constant map, equal-area strata: every stratum contributes exactly 2·Y00·4π/K, so
+    # only float64 rounding of the K-term sum remains (1e-12)
     np.testing.assert_allclose(sh.coefficients[0], 2 * math.sqrt(4 * math.pi), rtol=1e-12)
 
 
@@ -269,7 +280,7 @@ def test_cli_bad_sampling_exit_2(tmp_path, capsys, extra, message):
 def test_real_sunny_map_importance_calibrated_uniform_warns(shared_data):
     """rooitou_park_1k: the sun is 6e5x the median. Importance sampling's SE is calibrated
     (mean z² over 20 seeds × 27 coefficients, ~χ²₂₀/20 counting only seeds as independent:
-    P(∉ [0.35, 2.1]) ≈ 2e-3); uniform sampling with 2^15 samples hardly ever sees the sun,
+    P(∉ [0.35, 2.1]) ≈ 6e-3, scipy.stats.chi2); uniform sampling with 2^15 samples hardly ever sees the sun,
     so its SE is meaningless, and shref says so."""
     from shref import load_envmap
 

@@ -35,6 +35,7 @@ def test_change_frame_moves_the_function():
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     f_in_frame = real_sh(d @ q.T, 4) @ c
     f_world = real_sh(d, 4) @ change_frame(c, q)
+    # exact band rotation at order 4: float64 rounding of 25-term sums of O(1) values
     np.testing.assert_allclose(f_world, f_in_frame, atol=1e-12)
 
 
