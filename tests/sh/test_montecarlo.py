@@ -280,8 +280,8 @@ def test_cli_bad_sampling_exit_2(tmp_path, capsys, extra, message):
 def test_real_sunny_map_importance_calibrated_uniform_warns(shared_data):
     """rooitou_park_1k: the sun is 6e5x the median. Importance sampling's SE is calibrated
     (mean z² over 20 seeds × 27 coefficients, ~χ²₂₀/20 counting only seeds as independent:
-    P(∉ [0.35, 2.1]) ≈ 6e-3, scipy.stats.chi2); uniform sampling with 2^15 samples hardly ever sees the sun,
-    so its SE is meaningless, and shref says so."""
+    P(∉ [0.35, 2.1]) ≈ 6e-3, scipy.stats.chi2); uniform sampling with 2^15 samples hardly
+    ever sees the sun, so its SE is meaningless, and shref says so."""
     from shref import load_envmap
 
     env = load_envmap(shared_data / "rooitou_park_1k.hdr")
