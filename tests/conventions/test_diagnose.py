@@ -42,6 +42,7 @@ def test_signed_permutations():
 def test_own_coefficients_match_exactly(sh):
     d = diagnose(_shref_native(sh), sh, convention="shref")
     assert d.explained and d.differences == ()
+    # their numbers are ours: the residual is float64 rounding of the fit (~1e-16)
     assert d.best.residual < 1e-12
 
 

@@ -71,6 +71,7 @@ def test_grace_pole_rows_are_worse(shared_data):
     """Placing the file's rows on the poles (Mitsuba's default) misplaces them: > 1 %."""
     _, theirs = _rh(shared_data, "grace_latlong_pbrt.exr", GRACE_TO_WORLD, rows="poles")
     err = np.abs(10 * theirs - GRACE_RH2001).max() / np.abs(GRACE_RH2001).max()
+    # the same 1 % bound as the correct placement above must now be exceeded
     assert err > 0.01
 
 

@@ -129,6 +129,8 @@ def test_frame_is_applied_exactly():
     conv = CONVENTIONS["shref"].with_frame(q)
     n = random_normals(200, 1)
     theirs = real_sh(n @ q.T, 4) @ to_native(sh, conv)
+    # exact band rotation + basis at rotated normals, order 4, O(1) values: float64 rounding
+    # of 25-term sums; 1e-11 as the other frame checks
     np.testing.assert_allclose(theirs, sh.evaluate(n), atol=1e-11)
     np.testing.assert_allclose(from_native(to_native(sh, conv), conv).coefficients,
                                sh.coefficients, atol=EXACT)

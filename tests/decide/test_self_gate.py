@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import tomllib
 
 from shref.cli import main
 from shref.sh.basis import real_sh
@@ -21,7 +22,9 @@ def test_builtin_gate_passes(tmp_path, capsys, llvm_variant):
     assert code == 0, out
     assert "FAIL" not in out and junit.is_file()
     results = json.loads((tmp_path / "r.json").read_text())
-    assert results["passed"] and len(results["checks"]) >= 5
+    # every check the gate file declares was run (counted from the file itself, not the code)
+    declared = tomllib.loads(GATES.read_text(encoding="utf-8"))["check"]
+    assert results["passed"] and len(results["checks"]) == len(declared)
 
 
 def _naive_projection(latlong, order, *, solid_angle: bool) -> np.ndarray:

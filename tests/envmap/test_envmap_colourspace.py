@@ -52,6 +52,7 @@ def test_chromaticities_attribute_is_honoured(tmp_path):
     explicit = load_envmap(_map(tmp_path, px), colour_space="acescg", negative="clamp")
     np.testing.assert_allclose(from_attr.data, explicit.data, rtol=2e-4)  # attribute is f32
     assert from_attr.options["colour_space"] == "file chromaticities"
+    # ACEScg (AP1) red x = 0.713 (SMPTE S-2014-004), stored as float32 in the attribute
     assert from_attr.options["file_chromaticities"][0] == pytest.approx(0.713)
     rec709 = load_envmap(_map(tmp_path, px, chromaticities=REC709_CHROMATICITIES))
     np.testing.assert_array_equal(rec709.data, px)

@@ -157,6 +157,8 @@ def test_cross_round_trip_and_seams(tmp_path, layout):
         if (r + 1, c) in occupied:
             jumps.append(np.abs(image[(r + 1) * n - 1, c * n:(c + 1) * n]
                                 - image[(r + 1) * n, c * n:(c + 1) * n]).max())
+    # across a correct seam the two pixels are one pixel (2/n of the face's [-1, 1]) apart and
+    # |∂(1 + d)/∂u| <= 1, so the jump is < 2/n; a misplaced face jumps by O(1)
     assert len(jumps) == 5 and max(jumps) < 2.0 / n
 
 
@@ -227,6 +229,7 @@ def test_footprint_court_faces_are_seam_consistent(shared_data):
         order = list(range(6))
         order[swap[0]], order[swap[1]] = order[swap[1]], order[swap[0]]
         alt = CubeEnvMap(env.faces[order])
+        # measured 0.14-0.22 for the swaps vs 0.0076 for the right faces (>= 18x): 5x has margin
         assert _edge_seam_metric(alt) > 5 * good
 
 

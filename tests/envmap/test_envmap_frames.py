@@ -16,6 +16,7 @@ def test_every_named_frame_is_orthogonal_and_sourced():
     for frame in FRAMES.values():
         m = frame.matrix
         np.testing.assert_allclose(m @ m.T, np.eye(3), atol=1e-12)  # exact 0/±1 entries
+        # each frame cites where it comes from: a sentence, not an empty or placeholder string
         assert len(frame.source) > 20
 
 
@@ -23,6 +24,7 @@ def test_probe_frame_makes_the_ict_fit_a_rotation_about_up():
     # MANIFEST: ICT lat-long -> R&H is proper; with the probe frame the composite must be a
     # rotation about +Y (two unmirrored panoramas differ by a turn only).
     m = FRAMES["ict-latlong"].matrix
+    # entries are exactly 0/±1, so det is exactly ±1; approx only for LAPACK's arithmetic
     assert np.linalg.det(m) == pytest.approx(1.0)
     np.testing.assert_allclose(m @ [0, 1, 0], [0, 1, 0], atol=1e-12)
     # grace_latlong_pbrt is upside down (MANIFEST): improper
@@ -49,12 +51,16 @@ def test_rotation_about_up_shifts_latlong_columns_exactly():
     turned = LatLongEnvMap(data, to_world=rotation_about_up(360.0 * k / 12))
     rolled = LatLongEnvMap(np.roll(data, -k, axis=1))
     d = random_directions(500, seed=3)
+    # the rotated direction differs from the rolled lookup by float64 rounding of cos/sin
+    # (~1e-16) times the bilinear slope (texels <= 1 over 1/12 turn): ~1e-15
     np.testing.assert_allclose(turned.radiance(d), rolled.radiance(d), atol=1e-12)
+    # cos(π/2) = 6e-17 in float64
     np.testing.assert_allclose(rotation_about_up(90) @ [0, 0, -1], [-1, 0, 0], atol=1e-15)
 
 
 def test_user_frame_applies_rotate_after_frame():
     m = user_frame("z-up", 30.0)
+    # the same float64 product: rounding only (assert_allclose's default rtol 1e-7 is loose)
     np.testing.assert_allclose(m, rotation_about_up(30.0) @ FRAMES["z-up"].matrix)
     with pytest.raises(ShrefInputError):
         user_frame(None, float("nan"))
@@ -71,6 +77,7 @@ def test_load_envmap_composes_frame_rotate_and_native(tmp_path):
     write_openexr(path, px, envmap=OpenEXR.ENVMAP_LATLONG)
     env = load_envmap(path, frame="x,-z,y", rotate=15.0)
     expect = rotation_about_up(15.0) @ parse_frame("x,-z,y") @ rotation_about_up(180.0 / (w - 1))
+    # a product of three float64 rotations: rounding ~1e-16
     np.testing.assert_allclose(env.to_world, expect, atol=1e-12)
     with pytest.raises(ShrefInputError, match="not both"):
         load_envmap(path, frame="z-up", to_world=np.eye(3))

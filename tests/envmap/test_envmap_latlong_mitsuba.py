@@ -64,6 +64,7 @@ def test_openexr_seam_mismatch_is_averaged_and_recorded(tmp_path):
     path, px = _exr_latlong(tmp_path, duplicate=False)
     env = load_envmap(path)
     assert env.options["openexr_seam_averaged"] is True
+    # the average is stored as float32 (rounding 6e-8 relative): 1e-6
     np.testing.assert_allclose(env.data[:, 0], 0.5 * (px[:, 0] + px[:, -1]), rtol=1e-6)
     assert env.options["openexr_seam_max_difference"] == pytest.approx(
         np.abs(px[:, 0] - px[:, -1]).max(), rel=1e-6)

@@ -57,4 +57,5 @@ def test_half_column_matters(shared_data, llvm_variant):
     ll = load_envmap(shared_data / "kerner_env_latlong.exr", rows="poles")
     cube = load_envmap(shared_data / "kerner_env_cube.exr")
     a, b = project(ll, 4).coefficients, project(cube, 4).coefficients
+    # measured 1.43e-3, ~10x the pair tolerance 1.5e-4 above
     assert np.abs(a - b).max() / np.abs(a).max() > 1e-3

@@ -49,6 +49,8 @@ def test_default_frame_puts_the_probe_centre_at_plus_z(tmp_path):
     write_openexr(path, px)
     env = load_envmap(path)  # 1:1 -> probe
     assert isinstance(env, LatLongEnvMap) and env.options["resampled_from"] == "probe"
+    # the centre node samples only the 2x2 spot texels (1.0) and the back only zeros;
+    # float32 storage: 1e-6
     np.testing.assert_allclose(env.radiance(np.array([[0.0, 0.0, 1.0]])), 1.0, atol=1e-6)
     np.testing.assert_allclose(env.radiance(np.array([[0.0, 0.0, -1.0]])), 0.0, atol=1e-6)
 

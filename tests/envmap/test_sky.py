@@ -63,6 +63,7 @@ def test_cap_legendre_integrals_match_scipy(radius_deg):
         ls = np.arange(1, 13)
         textbook = ((special.eval_legendre(ls - 1, c) - special.eval_legendre(ls + 1, c))
                     / (2 * ls + 1))
+        # float64 Legendre values of size <= 1: the textbook difference loses ~1e-15; 1e-13
         np.testing.assert_allclose(got[1:], textbook, rtol=0, atol=1e-13)
 
 
@@ -81,6 +82,7 @@ def test_sun_cap_series_vs_brute_force_quadrature_and_rotation():
         norm = math.sqrt((2 * ell + 1) / (4 * math.pi))
         zonal[ell * (ell + 1), 0] = 2.0 * math.pi * 2.0 * norm * g[ell]
     rotated = change_frame(zonal, _frame_to_z(s))  # f(d) = zonalᵀ Y(Q d)
+    # exact band rotation of O(1) coefficients to order 8 in float64: rounding ~1e-14
     np.testing.assert_allclose(exact[:, :1], rotated, rtol=0, atol=1e-12)
 
 
@@ -121,6 +123,8 @@ def test_sky_integrals_and_coefficients_vs_quadrature():
                   np.outer(r, np.sin(phi))], -1).reshape(-1, 3)
     wts = np.repeat(wy * 2.0 * math.pi / n_phi, n_phi)
     brute = (real_sh(d, order) * wts[:, None]).T @ m.radiance(d)
+    # the Gauss rule is exact for this band-limited (degree <= 2 order+2) integrand: float64
+    # rounding of O(1) sums over ~400 nodes
     np.testing.assert_allclose(m.exact_coefficients(order), brute, rtol=0, atol=1e-12)
 
 
@@ -128,6 +132,7 @@ def test_node_solid_angles_are_the_projection_weights():
     # ∫ ψ_i dΩ in closed form vs shref.sh.quadrature's Gauss θ weights (l = m = 0)
     w = node_solid_angles(64, 33)
     ref = theta_weights(33, 0)[:, 0, 0] * math.sqrt(4 * math.pi) * 2 * math.pi / 64
+    # two float64 closed forms of the same integral: rounding only
     np.testing.assert_allclose(w, ref, rtol=1e-13)
     assert abs(w.sum() * 64 - 4 * math.pi) < 1e-12
 
@@ -162,6 +167,7 @@ def test_cli_spec_and_azimuth_convention(sun_sky):
     # the disk (0.27°) is spread over its 2x2 nodes: the brightest is within a cell
     assert abs((j + 0.5) * cell - 120.0) <= cell
     assert abs((90.0 - i * 180.0 / (ll.height - 1)) - 30.0) <= cell
+    # cos/sin of exact multiples of 90° in float64: |cos(π/2)| = 6e-17
     np.testing.assert_allclose(direction_from_angles(0.0, 90.0), [1.0, 0.0, 0.0], atol=1e-15)
     np.testing.assert_allclose(direction_from_angles(90.0, 0.0), [0.0, 1.0, 0.0], atol=1e-15)
 
@@ -185,6 +191,7 @@ def test_baked_latlong_sh_matches_exact_series(sun_sky):
     # the sun's power is conserved exactly by construction (float32 storage: 1e-6)
     sun = project(load_envmap("builtin:sun_disk?elevation=30&azimuth=120").to_latlong(), 0)
     np.testing.assert_allclose(sun.coefficients[0] * math.sqrt(4 * math.pi), 10.0, rtol=1e-6)
+    # the parameter is stored, not computed: approx's default 1e-6 covers float parsing
     assert p["sun_irradiance_normal"] == pytest.approx([10.0] * 3)
 
 

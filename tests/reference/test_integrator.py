@@ -62,6 +62,7 @@ def test_constant_map_sphere_is_one():
     assert abs(ratio - 1.0) < 0.05  # ~100 edge pixels at rel. sd ~0.25/4 each: 5% is > 8 se
     # SH of a constant map: exactly 1 (float32) at every covered sample.
     for order in (0, 2):
+        # float32 moments of a constant map summing to 1: ~10 float32 roundings (6e-8 each)
         np.testing.assert_allclose(r.sh[order][full], 1.0, rtol=2e-6)
 
 
@@ -131,6 +132,8 @@ def test_unshadowed_matches_brute_force(tmp_path, view):
     r = render_reference(scene, env, None, orders=[], spp=spp, cache=False, progress=False)
     assert np.all(r.mask == 1)
     n = r.normal.reshape(-1, 3).astype(np.float64)
+    # the 3° view from 4v aimed at v sees a cap of the unit sphere around v: measured
+    # min n·v = 0.9957 (5.3°) for all three views, so 0.99 (8°) leaves margin
     assert np.all(n @ v > 0.99)
     expected = brute_force_exitant(env, n, mu_nodes=128, phi_nodes=256)
     measured = r.unshadowed.mean(0).reshape(-1, 3)
@@ -178,6 +181,7 @@ def test_sh_image_equals_irradiance_at_normals():
     hit = r.mask == 1
     assert hit.sum() > 300
     n = r.normal[hit].astype(np.float64)
+    # float32 normals: |n| = 1 to ~1e-7; 1e-5 for Mitsuba's interpolated shading normals
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-5)
     for order in (1, 2, 6):
         expected = sh.truncated(order).irradiance(n, divide_by_pi=True)

@@ -28,6 +28,7 @@ def test_exposure_maps_99th_percentile_luminance_to_one():
     rgb = np.random.default_rng(1).random((20, 20, 3)) * 7.0
     k = images.exposure_for(rgb, np.ones((20, 20)))
     y = (rgb * k) @ np.array([0.2126, 0.7152, 0.0722])
+    # k is 1 / (the same 99th percentile): float64 rounding only
     assert np.percentile(y, 99) == pytest.approx(1.0, rel=1e-12)
 
 

@@ -43,8 +43,10 @@ def test_relative_floor_limits_dark_pixels():
     s = ref + 0.002 * mask[..., None]
     m = metrics.error_metrics(s, ref, ref, mask)["plain"]
     # black pixels: 0.002 / (RELATIVE_FLOOR * peak) = 0.2
-    assert m["max_relative_error"] == pytest.approx(0.002 / metrics.RELATIVE_FLOOR)
-    assert m["max_abs_error_over_peak"] == pytest.approx(0.002)
+    # constructed exactly, but 0.002 * mask is float32 (0.002 rounds by 4.7e-8 relative),
+    # hence 1e-7
+    assert m["max_relative_error"] == pytest.approx(0.002 / metrics.RELATIVE_FLOOR, rel=1e-7)
+    assert m["max_abs_error_over_peak"] == pytest.approx(0.002, rel=1e-7)
 
 
 def test_partly_covered_pixels_are_excluded():
@@ -62,6 +64,7 @@ def test_partly_covered_pixels_are_excluded():
 def test_delta_e_zero_for_identical_and_grows_with_error():
     ref, mask = _sphere_image()
     sel = metrics.covered(mask)
+    # identical colours: CIEDE2000 is 0 up to float64 rounding in the Lab conversion
     assert np.abs(metrics.delta_e_2000(ref[sel], ref[sel])).max() < 1e-9
     small = metrics.delta_e_2000(ref[sel] * 1.01, ref[sel]).mean()
     large = metrics.delta_e_2000(ref[sel] * 1.10, ref[sel]).mean()
@@ -105,6 +108,7 @@ def test_noise_corrected_estimator_recovers_true_error():
     assert m["plain"]["relative_rmse"] == pytest.approx(math.sqrt(eps**2 + sigma**2 / 2),
                                                         rel=0.05)
     floor = metrics.noise_floor(a, b, mask)
+    # the same ~1 % spread of a variance from ~4e4 samples: 5 % is 5 of its SE
     assert floor["relative_rmse_single"] == pytest.approx(sigma, rel=0.05)
     assert floor["relative_rmse_mean"] == pytest.approx(sigma / math.sqrt(2), rel=0.05)
 

@@ -37,6 +37,7 @@ def written(tmp_path_factory):
 def test_every_listed_file_exists(written):
     rep = written[0]
     for role, path in rep.files.items():
+        # > 0: an empty file is a failed write, whatever the format
         assert path.is_file() and path.stat().st_size > 0, role
     names = {p.relative_to(rep.output_dir).as_posix() for p in rep.output_dir.rglob("*")
              if p.is_file()}
