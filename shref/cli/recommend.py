@@ -53,6 +53,7 @@ def run(args) -> int:
     from .._atomic import atomic_write_text
     from ..decide.measure import METRICS
     from ..decide.recommend import recommend, recommend_table
+    from ..sh.coefficients import SHREF_CONVENTION
     from .common import parse_resolution
 
     if args.metric not in METRICS:
@@ -94,6 +95,7 @@ def run(args) -> int:
         doc = {"format": "shref.recommend/1", "metric": args.metric,
                "tolerance": args.tolerance, "reference": args.reference,
                "quantity": "E/pi (radiance of a white Lambertian surface)",
+               "frame": SHREF_CONVENTION["world_frame"], "sh_convention": SHREF_CONVENTION,
                "results": [r.to_json() for r in recs], "errors": errors}
         atomic_write_text(Path(out_dir) / "recommend.json", json.dumps(doc, indent=1) + "\n")
         atomic_write_text(Path(out_dir) / "recommend.md", table)

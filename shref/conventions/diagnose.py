@@ -37,13 +37,16 @@ import numpy as np
 
 from ..errors import ShrefInputError, read_text_file
 from ..sh.basis import order_from_count
-from ..sh.coefficients import SHCoefficients
+from ..sh.coefficients import SHREF_CONVENTION, SHCoefficients
 from ..sh.irradiance import cosine_lobe_coefficients
 from ..sh.rotation import change_frame
 from .base import SEED_ORDERING, Convention, to_native
 
 __all__ = ["diagnose", "Diagnosis", "Hypothesis", "signed_permutations", "read_raw_coefficients",
-           "EXPLAINED_RESIDUAL", "describe_frame", "frame_mapping"]
+           "EXPLAINED_RESIDUAL", "DIAGNOSIS_FORMAT", "describe_frame", "frame_mapping"]
+
+#: Format id of :meth:`Diagnosis.to_json` documents.
+DIAGNOSIS_FORMAT = "shref.diagnosis/1"
 
 #: Largest relative residual that counts as "explained" (see the module docstring).
 EXPLAINED_RESIDUAL = 0.05
@@ -125,7 +128,15 @@ class Diagnosis:
     message: str
 
     def to_json(self) -> dict:
-        return {"explained": self.explained, "threshold": EXPLAINED_RESIDUAL,
+        """The diagnosis JSON; each hypothesis' ``world_to_dirn`` maps Mitsuba world
+        directions to the directions its basis is evaluated at."""
+        return {"format": DIAGNOSIS_FORMAT,
+                "frame": SHREF_CONVENTION["world_frame"] + "; world_to_dirn maps it to the "
+                         "directions each hypothesis' basis is evaluated at",
+                "reference_sh_convention": SHREF_CONVENTION,
+                "quantity": "the reference is shref's radiance projection of --envmap; "
+                            "cosine_folded hypotheses hold irradiance",
+                "explained": self.explained, "threshold": EXPLAINED_RESIDUAL,
                 "reference_convention": self.reference,
                 "differences": list(self.differences), "message": self.message,
                 "best": self.best.to_json(), "next_best": self.next_best.to_json()}

@@ -68,8 +68,13 @@ class GateOutcome:
         return 0 if self.passed else 1
 
     def to_json(self) -> dict:
+        """The results JSON: checks, with the quantity, frame and SH convention stated."""
+        from ..sh.coefficients import SHREF_CONVENTION
+
         return {"format": RESULTS_FORMAT,
                 "quantity": "E/pi (radiance of a white Lambertian surface), linear Rec.709",
+                "frame": SHREF_CONVENTION["world_frame"],
+                "sh_convention": SHREF_CONVENTION,
                 "passed": self.passed, "seconds": self.seconds,
                 "checks": [r.to_json() for r in self.results]}
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from .._atomic import atomic_directory
 from ..errors import ShrefInputError
-from ..sh.coefficients import SHCoefficients
+from ..sh.coefficients import SHREF_CONVENTION, SHCoefficients
 from ..sh.rotation import change_frame
 from .integrator import (
     INTEGRATOR_NAME,
@@ -501,6 +501,8 @@ def _render_moments(scene, path: Path, envmap, *, basis_order: int, spp: int, re
     scene_name = str(scene) if str(scene) in BUILTIN_SCENES else None
     metadata = {
         "quantity": QUANTITY,
+        "frame": SHREF_CONVENTION["world_frame"],
+        "sh_convention": {**SHREF_CONVENTION, "world_to_basis": np.eye(3).tolist()},
         "scene": {"name": scene_name or path.stem, "builtin": scene_name is not None,
                   "path": str(path)},
         "envmap": envmap.describe(),

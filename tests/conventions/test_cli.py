@@ -108,7 +108,11 @@ def test_diagnose_cli(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out
     assert "y and z swapped" in out
-    assert json.loads(report.read_text())["explained"] is True
+    doc = json.loads(report.read_text())
+    assert doc["explained"] is True
+    # the JSON states its frame and the SH convention it compares against
+    assert doc["format"] == "shref.diagnosis/1" and "Mitsuba 3 world frame" in doc["frame"]
+    assert doc["reference_sh_convention"]["condon_shortley_phase"] is True
 
 
 def test_diagnose_cli_random_numbers(tmp_path, capsys):

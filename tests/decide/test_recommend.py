@@ -95,6 +95,9 @@ def test_cli_folder_writes_table_and_exit_codes(tmp_path, capsys, llvm_variant):
                  "-o", str(out)])
     assert code == 0
     doc = json.loads((out / "recommend.json").read_text())
+    # quantity, frame and SH convention stated
+    assert doc["quantity"].startswith("E/pi") and "Mitsuba 3 world frame" in doc["frame"]
+    assert doc["sh_convention"]["index"].startswith("l*(l+1)+m")
     orders = {r["envmap"].rsplit("/", 1)[-1]: r["order"] for r in doc["results"]}
     assert orders == {"const.exr": 0, "poly.exr": 1}  # order 1 error 1.3 % < 5 %
     assert "| map |" in (out / "recommend.md").read_text()

@@ -23,6 +23,8 @@ def test_builtin_gate_passes(tmp_path, capsys, llvm_variant):
     assert "FAIL" not in out and junit.is_file()
     results = json.loads((tmp_path / "r.json").read_text())
     # every check the gate file declares was run (counted from the file itself, not the code)
+    assert results["quantity"].startswith("E/pi") and "Mitsuba 3" in results["frame"]
+    assert results["sh_convention"]["normalisation"].startswith("orthonormal")
     declared = tomllib.loads(GATES.read_text(encoding="utf-8"))["check"]
     assert results["passed"] and len(results["checks"]) == len(declared)
 

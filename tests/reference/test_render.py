@@ -14,6 +14,7 @@ from shref.cli import main
 from shref.envmap import load_envmap
 from shref.errors import ShrefInputError
 from shref.reference import ReferenceRender, RenderCache, render_reference
+from shref.reference.render import QUANTITY
 from shref.reference.scenes import SCENE_DIR, prepare_scene_xml
 from shref.sh.basis import real_sh
 
@@ -94,6 +95,9 @@ def test_save_load_roundtrip(poly, tmp_path):
     back = ReferenceRender.load(out)
     _assert_same(r, back)
     assert back.metadata == json.loads(json.dumps(r.metadata))
+    # the metadata states quantity, frame and the basis moments' SH convention
+    assert back.metadata["quantity"] == QUANTITY and "Mitsuba 3" in back.metadata["frame"]
+    assert back.metadata["sh_convention"]["world_to_basis"] == np.eye(3).tolist()
     # The EXR alone carries the metadata and named channels.
     import OpenEXR
 
