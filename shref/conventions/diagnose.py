@@ -38,7 +38,6 @@ import numpy as np
 from ..errors import ShrefInputError, read_text_file
 from ..sh.basis import order_from_count
 from ..sh.coefficients import SHREF_CONVENTION, SHCoefficients
-from ..sh.irradiance import cosine_lobe_coefficients
 from ..sh.rotation import change_frame
 from .base import SEED_ORDERING, Convention, to_native
 
@@ -140,13 +139,6 @@ class Diagnosis:
                 "reference_convention": self.reference,
                 "differences": list(self.differences), "message": self.message,
                 "best": self.best.to_json(), "next_best": self.next_best.to_json()}
-
-
-def _band_factors(conv_like, order: int) -> np.ndarray:
-    """Per-band factor (Â_l or 1) times the convention's scale, relative to radiance."""
-    cosine, scale = conv_like
-    a = cosine_lobe_coefficients(order) if cosine else np.ones(order + 1)
-    return a * scale
 
 
 def _reference_family(conv: Convention):
