@@ -32,6 +32,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``shref`` parser with every subcommand of :data:`COMMANDS` registered."""
     from .. import __version__
 
     parser = _Parser(prog="shref", description="Reference validator for SH diffuse lighting.")

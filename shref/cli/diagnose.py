@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 
 from .common import add_envmap_options, envmap_from_args
 
+__all__ = ["add_parser", "run"]
 
-def add_parser(sub) -> None:
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref diagnose`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser("diagnose", help="explain another tool's coefficients of a known map")
     p.add_argument("coefficients", help="their coefficients (JSON, or text with r g b "
                                         "per coefficient, or a convention's file form)")
@@ -19,7 +23,8 @@ def add_parser(sub) -> None:
     p.set_defaults(handler=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref diagnose``; returns the exit code (bad input raises ``ShrefInputError``)."""
     from .._atomic import atomic_write_text
     from ..conventions import get_convention
     from ..conventions.diagnose import diagnose, read_raw_coefficients

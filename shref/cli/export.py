@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
+__all__ = ["add_parser", "run"]
 
-def add_parser(sub) -> None:
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref export`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser("export", help="write coefficients in a peer's or a shader's form")
     p.add_argument("coefficients", help="shref coefficients JSON (from `shref project`)")
     p.add_argument("--format", required=True,
@@ -21,7 +25,8 @@ def add_parser(sub) -> None:
     p.set_defaults(handler=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref export``; returns the exit code (bad input raises ``ShrefInputError``)."""
     from .._atomic import atomic_write_text
     from ..errors import ShrefInputError
     from ..export import export

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
+__all__ = ["add_parser", "run"]
 
-def add_parser(sub) -> None:
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref gate`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser("gate", help="run accuracy gates declared in a TOML file")
     p.add_argument("gates", help="gate file (TOML)")
     p.add_argument("--baseline", help="previous results JSON or a report's metrics.json")
@@ -14,7 +18,8 @@ def add_parser(sub) -> None:
     p.set_defaults(handler=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref gate``; returns the exit code (bad input raises ``ShrefInputError``)."""
     from ..decide.gate import run as run_gate
 
     outcome = run_gate(args.gates, baseline=args.baseline, junit=args.junit,

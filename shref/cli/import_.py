@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import argparse
 
-def add_parser(sub) -> None:
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref import`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser("import", help="read a peer's coefficients into shref's JSON")
     p.add_argument("file", help="coefficients in the peer's form")
     p.add_argument("--convention", required=True,
@@ -13,7 +18,8 @@ def add_parser(sub) -> None:
     p.set_defaults(handler=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref import``; returns the exit code (bad input raises ``ShrefInputError``)."""
     from ..export import import_coefficients
 
     sh = import_coefficients(args.file, args.convention)

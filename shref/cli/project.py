@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 import warnings
 
 from .common import add_envmap_options, envmap_from_args
 
+__all__ = ["add_parser", "run"]
 
-def add_parser(sub) -> None:
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref project`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser("project", help="project an environment map onto SH (radiance)")
     p.add_argument("envmap", help="image file or builtin:NAME")
     p.add_argument("--order", type=int, required=True, help="highest SH band L")
@@ -27,7 +31,8 @@ def add_parser(sub) -> None:
     p.set_defaults(handler=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref project``; returns the exit code (bad input raises ``ShrefInputError``)."""
     from ..errors import ShrefInputError
     from ..sh import SAMPLINGS, project
     from ..sh.montecarlo import MonteCarloWarning

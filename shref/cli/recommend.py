@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
 
 from ..errors import ShrefInputError
 
+__all__ = ["add_parser", "run"]
 
-def add_parser(sub) -> None:
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref recommend`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser("recommend", help="recommend the smallest SH order meeting a tolerance")
     p.add_argument("scene", nargs="?", default="sphere", help="scene (default: sphere)")
     p.add_argument("--envmap", nargs="+", required=True,
@@ -47,7 +51,8 @@ def _expand(specs: list[str]) -> tuple[list[str], bool]:
     return out, folder
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref recommend``; returns the exit code (bad input raises ``ShrefInputError``)."""
     from tqdm import tqdm
 
     from .._atomic import atomic_write_text

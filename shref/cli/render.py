@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import argparse
+
 from .common import add_envmap_options, envmap_from_args, parse_orders, parse_resolution
 
+__all__ = ["add_parser", "run"]
 
-def add_parser(sub) -> None:
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref render`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser("render", help="render reference E/pi channels (Mitsuba) to EXR",
                        description="Render SCENE (built-in name: sphere, occlusion, torus; or "
                        "a Mitsuba XML file, whose BSDFs become white diffuse and whose "
@@ -30,7 +35,8 @@ def add_parser(sub) -> None:
     p.set_defaults(handler=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref render``; returns the exit code (bad input raises ``ShrefInputError``)."""
     from ..reference import render_reference
     from ..sh import load_coefficients, project
 

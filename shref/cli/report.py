@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import re
 from pathlib import Path
 
@@ -39,7 +40,8 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "report"
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref report`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser(
         "report", help="accuracy report: SH versus a Mitsuba reference, by order",
         description="Project an environment map onto SH, render the reference with Mitsuba "
@@ -70,7 +72,8 @@ def add_parser(sub) -> None:
     p.set_defaults(handler=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref report``; returns the exit code (bad input raises ``ShrefInputError``)."""
     from ..report import DEFAULT_TOLERANCE, build_report
 
     orders = parse_orders(args.orders)
