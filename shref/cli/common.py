@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from .._parse import parse_orders, parse_resolution
+
+if TYPE_CHECKING:
+    from ..envmap.base import EnvMap
 
 __all__ = ["add_envmap_options", "envmap_from_args", "parse_orders", "parse_resolution"]
 
@@ -35,7 +39,7 @@ def add_envmap_options(parser: argparse.ArgumentParser) -> None:
                    help="negative texels: error (default), clamp to zero, or keep")
 
 
-def envmap_from_args(spec: str, args: argparse.Namespace):
+def envmap_from_args(spec: str, args: argparse.Namespace) -> EnvMap:
     """Load ``spec`` with the options given on the command line."""
     from ..envmap import load_envmap
 

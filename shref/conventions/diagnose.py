@@ -34,6 +34,7 @@ import math
 from os import PathLike
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ShrefInputError, read_text_file
 from ..sh.basis import order_from_count
@@ -91,6 +92,7 @@ class Hypothesis:
                            order)
 
     def to_json(self) -> dict:
+        """This hypothesis as plain JSON types."""
         return {"world_to_dirn": self.world_to_dirn.tolist(),
                 "normalisation": self.normalisation,
                 "condon_shortley_phase": self.condon_shortley_phase,
@@ -238,7 +240,8 @@ def _differences(best: Hypothesis, ref: Convention, order: int) -> list[str]:
     return diffs
 
 
-def diagnose(theirs, reference: SHCoefficients, *, convention: str | Convention = "guess",
+def diagnose(theirs: ArrayLike, reference: SHCoefficients, *,
+             convention: str | Convention = "guess",
              threshold: float = EXPLAINED_RESIDUAL) -> Diagnosis:
     """Find the convention, frame and scale that best turn ``reference`` into ``theirs``.
 

@@ -19,11 +19,16 @@ import json
 import time
 from os import PathLike
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .._atomic import atomic_write_text
 from ..errors import ShrefInputError
 from .gate_file import GateCheck, read_gate_file
 from .measure import METRICS, metric_value
+
+if TYPE_CHECKING:
+    from ..envmap.base import EnvMap
+    from ..sh.coefficients import SHCoefficients
 
 __all__ = ["CheckResult", "GateOutcome", "run", "measure_check", "RESULTS_FORMAT"]
 
@@ -43,6 +48,7 @@ class CheckResult:
     details: dict = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict:
+        """This check's entry of the results JSON (plain JSON types)."""
         c = self.check
         return {"name": c.name, "scene": c.scene, "envmap": c.envmap, "order": c.order,
                 "metric": c.metric, "reference": c.reference, "window": c.window,
@@ -113,7 +119,7 @@ def _baseline_value(baseline: dict, check: GateCheck) -> float | None:
 GATE_BASIS_ORDER = 8
 
 
-def check_coefficients(check: GateCheck, envmap):
+def check_coefficients(check: GateCheck, envmap: EnvMap) -> SHCoefficients:
     """The coefficients a check judges: the user's file (in its convention) or shref's."""
     from ..sh import load_coefficients, project
 

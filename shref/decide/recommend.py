@@ -43,6 +43,7 @@ class Recommendation:
     window: str | None = None
 
     def to_json(self) -> dict:
+        """This recommendation as plain JSON types (the windowed one nested)."""
         out = {k: v for k, v in dataclasses.asdict(self).items() if k != "windowed"}
         out["values"] = {str(k): v for k, v in self.values.items()}
         if self.windowed is not None:

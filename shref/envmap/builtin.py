@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import ShrefInputError
 from .analytic import AnalyticEnvMap
+from .base import EnvMap
 from .sky import sun_disk_map, sun_sky_map
 from .sunsky import sunsky_map
 
@@ -76,7 +77,7 @@ BUILTIN_MAPS = {"constant": constant_map, "polynomial": polynomial_map,
 DEFAULT_ENVMAP = "builtin:sunsky"
 
 
-def builtin_envmap(name: str, **params):
+def builtin_envmap(name: str, **params: object) -> EnvMap:
     """Build the built-in map ``name`` (see :data:`BUILTIN_MAPS`) with keyword parameters."""
     try:
         factory = BUILTIN_MAPS[name]

@@ -18,6 +18,7 @@ import dataclasses
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ShrefInputError
 from .base import MITSUBA_TO_POLAR, as_frame
@@ -112,7 +113,7 @@ def _parse_permutation(text: str) -> np.ndarray:
     return m
 
 
-def parse_frame(frame) -> np.ndarray:
+def parse_frame(frame: str | ArrayLike | None) -> np.ndarray:
     """A frame matrix (3x3 float64, orthogonal) from a name, a matrix or an axis string.
 
     Raises
@@ -144,7 +145,8 @@ def parse_frame(frame) -> np.ndarray:
         raise ShrefInputError(str(exc)) from None
 
 
-def user_frame(frame=None, rotate: float | None = None) -> np.ndarray:
+def user_frame(frame: str | ArrayLike | None = None, rotate: float | None = None
+               ) -> np.ndarray:
     """``rotation_about_up(rotate) @ parse_frame(frame)``: the user's native -> world map."""
     m = parse_frame(frame)
     if rotate:

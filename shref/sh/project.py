@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from ..envmap.analytic import AnalyticEnvMap
@@ -19,7 +21,7 @@ __all__ = ["project", "PROJECTION_METHODS", "MAX_ORDER", "register_method", "che
 MAX_ORDER = 128
 
 
-def check_order(order) -> int:
+def check_order(order: object) -> int:
     """Validate an SH order from user input; ``ShrefInputError`` if it is unusable."""
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
         raise ShrefInputError(f"SH order must be an integer, got {order!r}")
@@ -62,13 +64,14 @@ def _quadrature(envmap: EnvMap, order: int, *, backend: str = "drjit", **_) -> S
 PROJECTION_METHODS = {"quadrature": _quadrature}
 
 
-def register_method(name: str, function) -> None:
+def register_method(name: str, function: Callable[..., SHCoefficients]) -> None:
     """Add a projection method to :data:`PROJECTION_METHODS`."""
     PROJECTION_METHODS[name] = function
 
 
 def project(envmap: EnvMap, order: int, *, method: str = "quadrature", samples: int | None = None,
-            seed: int = 0, window=None, backend: str = "drjit") -> SHCoefficients:
+            seed: int = 0, window: str | None = None, backend: str = "drjit"
+            ) -> SHCoefficients:
     """Project an environment map onto real SH up to ``order``: radiance coefficients.
 
     Parameters

@@ -110,6 +110,7 @@ class ReconstructionMinimum:
         return bool(np.any(self.value < 0.0))
 
     def to_json(self) -> dict:
+        """The minimum as plain JSON types (recorded in provenance)."""
         return {"quantity": self.quantity, "value": self.value.tolist(),
                 "direction": self.direction.tolist(), "negative": self.negative}
 
