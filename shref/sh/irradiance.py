@@ -60,11 +60,20 @@ def convolve_cosine(coefficients: np.ndarray, *, divide_by_pi: bool = False) -> 
 
 
 def evaluate(coefficients: np.ndarray, directions: np.ndarray, frame: np.ndarray) -> np.ndarray:
-    """Σ_k c_k Y_k(frame @ d) at directions (N, 3); returns (N, C) float64."""
+    """Σ_k c_k Y_k(frame @ d) at directions (N, 3); returns (N, C) float64.
+
+    The directions are normalised first (the basis is defined on the unit sphere; a
+    non-unit normal would silently give wrong values); a zero or non-finite one is a
+    ``ValueError``.
+    """
     from .basis import order_from_count
 
     c = np.asarray(coefficients, dtype=np.float64)
     d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    if not np.all(np.isfinite(length) & (length > 0)):
+        raise ValueError("directions must be finite and non-zero (they are normalised)")
+    d = d / length
     d = d @ np.asarray(frame, dtype=np.float64).T
     out = np.empty((d.shape[0], c.shape[1]))
     order = order_from_count(c.shape[0])

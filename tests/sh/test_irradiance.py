@@ -79,3 +79,16 @@ def test_irradiance_matches_brute_force_on_latlong():
     # The map is smooth (quadratic + bilinear-interpolation residue ~1e-6): the order-16
     # truncation and the product rule's error on the cosine kink are both below 1e-4·E.
     np.testing.assert_allclose(sh, brute, rtol=1e-4)
+
+
+def test_evaluation_normalises_directions():
+    """The basis lives on the unit sphere: E at 3n (or at an unnormalised mean normal) is
+    E at n; before the fix real_sh's polynomials were evaluated at |n| = 3 (wrong by ~9x
+    in band 2)."""
+    sh = shref.project(shref.load_envmap("builtin:polynomial"), 4)
+    n = np.random.default_rng(7).normal(size=(20, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    # one extra division per direction: float64 rounding only, so 1e-14
+    np.testing.assert_allclose(sh.irradiance(3.0 * n), sh.irradiance(n), rtol=1e-14)
+    with pytest.raises(ValueError, match="non-zero"):
+        sh.irradiance(np.zeros((1, 3)))
