@@ -24,8 +24,10 @@ __all__ = ["LatLongEnvMap", "latlong_directions", "latlong_uv"]
 
 
 def latlong_uv(local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Mitsuba's (u, v) of unit local directions (N, 3)."""
+    """Mitsuba's (u, v) of local directions (N, 3), normalised first (Mitsuba's ``wi`` is
+    unit; the θ of a non-unit vector would otherwise be wrong)."""
     d = np.asarray(local, dtype=np.float64)
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
     u = np.mod(np.arctan2(d[..., 0], -d[..., 2]) / (2.0 * np.pi), 1.0)
     v = np.arccos(np.clip(d[..., 1], -1.0, 1.0)) / np.pi
     return u, v

@@ -113,3 +113,12 @@ def test_named_frames_reproduce_published_coefficients(shared_data, llvm_variant
     # MANIFEST: better than 1% of the largest coefficient; the tables print 2 decimals
     # (±0.005), so 1% of the largest plus that rounding.
     assert np.abs(c - published).max() <= 0.01 * np.abs(published).max() + 0.005
+
+
+def test_latlong_radiance_normalises_directions():
+    # Mitsuba's wi is unit; a scaled direction must give the same texel lookup (θ from
+    # arccos(y) of a non-unit vector was wrong). One division: float64 rounding, 1e-12.
+    data = np.random.default_rng(8).random((9, 16, 3)).astype(np.float32)
+    env = LatLongEnvMap(data)
+    d = random_directions(200, seed=9)
+    np.testing.assert_allclose(env.radiance(0.5 * d), env.radiance(d), atol=1e-12)
