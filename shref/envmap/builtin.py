@@ -87,5 +87,7 @@ def builtin_envmap(name: str, **params: object) -> EnvMap:
         ) from None
     try:
         return factory(**params)
-    except TypeError as exc:
+    except ShrefInputError:
+        raise
+    except (TypeError, ValueError) as exc:  # e.g. radiance=x: not a traceback but exit 2
         raise ShrefInputError(f"bad parameters for built-in map {name!r}: {exc}") from None

@@ -131,6 +131,11 @@ def load_envmap(path: str | PathLike, layout: str = "auto", *, frame=None,
         name, params = _parse_builtin(spec)
         if frame is not None or rotate or to_world is not None:
             raise ShrefInputError("frame/rotate/to_world apply to files, not built-in maps", spec)
+        file_only = sorted(k for k in ("rows", "nonfinite", "negative", "colour_space")
+                           if k in options)
+        if file_only or layout != "auto":
+            names = ", ".join(["layout"] * (layout != "auto") + file_only)
+            raise ShrefInputError(f"{names} apply to image files, not built-in maps", spec)
         return builtin_envmap(name, **params, **options)
     if layout != "auto" and layout not in LAYOUTS:
         raise ShrefInputError(
