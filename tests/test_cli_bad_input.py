@@ -149,3 +149,20 @@ def test_bad_input_exits_2_with_one_line(argv, needle, outputs, inputs, capsys, 
     assert needle.format(d=d) in lines[0], err
     for name in outputs:
         assert not (inputs / name).exists(), f"{name} written despite the error"
+
+
+def test_recommend_folder_with_one_bad_map(inputs, tmp_path, capsys, monkeypatch, llvm_variant):
+    """A folder run keeps the good maps' results but exits 2 naming the bad map on stderr."""
+    from shref import load_envmap
+
+    monkeypatch.setenv("SHREF_CACHE_DIR", str(tmp_path / "cache"))
+    folder = tmp_path / "maps"
+    folder.mkdir()
+    load_envmap("builtin:constant").to_latlong().save(folder / "const.exr")
+    (folder / "broken.exr").write_bytes(b"not an image at all")
+    code = _run(["recommend", "--envmap", str(folder), "--tolerance", "0.5", "--window", "none",
+                 "--spp", "4", "--resolution", "8x8", "--max-order", "0",
+                 "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert f"shref: error: {folder / 'broken.exr'}: " in err

@@ -105,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_text(Path(out_dir) / "recommend.json", json.dumps(doc, indent=1) + "\n")
         atomic_write_text(Path(out_dir) / "recommend.md", table)
         print(f"wrote {out_dir}/recommend.json and recommend.md")
-    if errors:
+    if errors:  # the other maps' results are kept (recommend.json lists the errors too)
+        for spec, problem in errors.items():
+            print(f"shref: error: {spec}: {problem}", file=sys.stderr)
         return 2
     return 0 if all(r.status == "met" for r in recs) else 1
