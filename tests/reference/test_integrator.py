@@ -150,6 +150,8 @@ def test_basis_channels_are_real_sh_at_normals():
     env = sun_map()
     ch, _ = _render_once("torus", env, 6, spp=1, seed=0, resolution=(48, 36))
     hit = ch["A"] == 1
+    # the torus must be in view: > 300 of the 48x36 = 1728 pixels fully covered, enough
+    # pixels that the per-pixel comparison below means something
     assert hit.sum() > 300
     n = _rgb(ch, "normal.", "XYZ")[hit].astype(np.float64)
     got = np.stack([ch[name] for name in basis_channel_names(6)], axis=-1)
@@ -179,6 +181,8 @@ def test_sh_image_equals_irradiance_at_normals():
     sh = SHCoefficients(base.coefficients, world_to_basis=rot)
     r = _one_sample_render("torus", env, 6, (48, 36))
     hit = r.mask == 1
+    # the torus must be in view: > 300 of the 48x36 = 1728 pixels fully covered, enough
+    # pixels that the per-pixel comparison below means something
     assert hit.sum() > 300
     n = r.normal[hit].astype(np.float64)
     # float32 normals: |n| = 1 to ~1e-7; 1e-5 for Mitsuba's interpolated shading normals

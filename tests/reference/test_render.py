@@ -201,7 +201,7 @@ def test_sh_image_is_frame_independent(poly):
     # the fit's ~1e-12: the images agree to float64 round-off of the sums
     np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * np.abs(a).max())
     # truncation in the rotated frame is truncation in the identity frame (bands rotate
-    # among themselves)
+    # among themselves); same float64 round-off bound as above
     np.testing.assert_allclose(r.sh_image(framed.truncated(3)),
                                r.sh_image(base.truncated(3)), atol=1e-9 * np.abs(a).max())
 
