@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
 
 from ..errors import ShrefInputError
 
+__all__ = ["add_parser", "run"]
 
-def add_parser(sub) -> None:
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref recommend`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser("recommend", help="recommend the smallest SH order meeting a tolerance")
     p.add_argument("scene", nargs="?", default="sphere", help="scene (default: sphere)")
     p.add_argument("--envmap", nargs="+", required=True,
@@ -47,12 +51,14 @@ def _expand(specs: list[str]) -> tuple[list[str], bool]:
     return out, folder
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref recommend``; returns the exit code (bad input raises ``ShrefInputError``)."""
     from tqdm import tqdm
 
     from .._atomic import atomic_write_text
     from ..decide.measure import METRICS
     from ..decide.recommend import recommend, recommend_table
+    from ..sh.coefficients import SHREF_CONVENTION
     from .common import parse_resolution
 
     if args.metric not in METRICS:
@@ -60,6 +66,10 @@ def run(args) -> int:
                               f"{', '.join(METRICS)}")
     if not args.tolerance > 0:
         raise ShrefInputError(f"--tolerance must be positive, got {args.tolerance}")
+    if args.max_order < 0:  # checked once here, not once per map of a folder
+        raise ShrefInputError(f"--max-order must be >= 0, got {args.max_order}")
+    if args.spp < 1:
+        raise ShrefInputError(f"--spp must be >= 1, got {args.spp}")
     resolution = parse_resolution(args.resolution)
     window = None if args.window in (None, "none") else args.window
     maps, folder = _expand(args.envmap)
@@ -90,10 +100,13 @@ def run(args) -> int:
         doc = {"format": "shref.recommend/1", "metric": args.metric,
                "tolerance": args.tolerance, "reference": args.reference,
                "quantity": "E/pi (radiance of a white Lambertian surface)",
+               "frame": SHREF_CONVENTION["world_frame"], "sh_convention": SHREF_CONVENTION,
                "results": [r.to_json() for r in recs], "errors": errors}
         atomic_write_text(Path(out_dir) / "recommend.json", json.dumps(doc, indent=1) + "\n")
         atomic_write_text(Path(out_dir) / "recommend.md", table)
         print(f"wrote {out_dir}/recommend.json and recommend.md")
-    if errors:
+    if errors:  # the other maps' results are kept (recommend.json lists the errors too)
+        for spec, problem in errors.items():
+            print(f"shref: error: {spec}: {problem}", file=sys.stderr)
         return 2
     return 0 if all(r.status == "met" for r in recs) else 1

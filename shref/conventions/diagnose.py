@@ -31,18 +31,22 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from os import PathLike
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ..errors import ShrefInputError
+from ..errors import ShrefInputError, read_text_file
 from ..sh.basis import order_from_count
-from ..sh.coefficients import SHCoefficients
-from ..sh.irradiance import cosine_lobe_coefficients
+from ..sh.coefficients import SHREF_CONVENTION, SHCoefficients
 from ..sh.rotation import change_frame
 from .base import SEED_ORDERING, Convention, to_native
 
 __all__ = ["diagnose", "Diagnosis", "Hypothesis", "signed_permutations", "read_raw_coefficients",
-           "EXPLAINED_RESIDUAL", "describe_frame", "frame_mapping"]
+           "EXPLAINED_RESIDUAL", "DIAGNOSIS_FORMAT", "describe_frame", "frame_mapping"]
+
+#: Format id of :meth:`Diagnosis.to_json` documents.
+DIAGNOSIS_FORMAT = "shref.diagnosis/1"
 
 #: Largest relative residual that counts as "explained" (see the module docstring).
 EXPLAINED_RESIDUAL = 0.05
@@ -88,6 +92,7 @@ class Hypothesis:
                            order)
 
     def to_json(self) -> dict:
+        """This hypothesis as plain JSON types."""
         return {"world_to_dirn": self.world_to_dirn.tolist(),
                 "normalisation": self.normalisation,
                 "condon_shortley_phase": self.condon_shortley_phase,
@@ -124,17 +129,18 @@ class Diagnosis:
     message: str
 
     def to_json(self) -> dict:
-        return {"explained": self.explained, "threshold": EXPLAINED_RESIDUAL,
+        """The diagnosis JSON; each hypothesis' ``world_to_dirn`` maps Mitsuba world
+        directions to the directions its basis is evaluated at."""
+        return {"format": DIAGNOSIS_FORMAT,
+                "frame": SHREF_CONVENTION["world_frame"] + "; world_to_dirn maps it to the "
+                         "directions each hypothesis' basis is evaluated at",
+                "reference_sh_convention": SHREF_CONVENTION,
+                "quantity": "the reference is shref's radiance projection of --envmap; "
+                            "cosine_folded hypotheses hold irradiance",
+                "explained": self.explained, "threshold": EXPLAINED_RESIDUAL,
                 "reference_convention": self.reference,
                 "differences": list(self.differences), "message": self.message,
                 "best": self.best.to_json(), "next_best": self.next_best.to_json()}
-
-
-def _band_factors(conv_like, order: int) -> np.ndarray:
-    """Per-band factor (Â_l or 1) times the convention's scale, relative to radiance."""
-    cosine, scale = conv_like
-    a = cosine_lobe_coefficients(order) if cosine else np.ones(order + 1)
-    return a * scale
 
 
 def _reference_family(conv: Convention):
@@ -234,7 +240,8 @@ def _differences(best: Hypothesis, ref: Convention, order: int) -> list[str]:
     return diffs
 
 
-def diagnose(theirs, reference: SHCoefficients, *, convention: str | Convention = "guess",
+def diagnose(theirs: ArrayLike, reference: SHCoefficients, *,
+             convention: str | Convention = "guess",
              threshold: float = EXPLAINED_RESIDUAL) -> Diagnosis:
     """Find the convention, frame and scale that best turn ``reference`` into ``theirs``.
 
@@ -324,7 +331,7 @@ def diagnose(theirs, reference: SHCoefficients, *, convention: str | Convention 
     return Diagnosis(best, next_best, ref_name, explained, tuple(diffs), message)
 
 
-def read_raw_coefficients(path, convention: str = "guess") -> np.ndarray:
+def read_raw_coefficients(path: str | PathLike, convention: str = "guess") -> np.ndarray:
     """Their numbers (K, 3) in slot order from a file.
 
     With a convention name, its own file form is read; with ``"guess"``: a JSON list of
@@ -335,15 +342,8 @@ def read_raw_coefficients(path, convention: str = "guess") -> np.ndarray:
     """
     import json
     import re
-    from pathlib import Path
 
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ShrefInputError("no such file", p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ShrefInputError(f"cannot read: {exc}", p) from None
+    p, text = read_text_file(path)
     if convention != "guess":
         from ..export.documents import DOCUMENT_FORMATS
         from . import get_convention

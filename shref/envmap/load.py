@@ -135,6 +135,11 @@ def load_envmap(path: str | PathLike, layout: str = "auto", *, frame=None,
         name, params = _parse_builtin(spec)
         if frame is not None or rotate or to_world is not None:
             raise ShrefInputError("frame/rotate/to_world apply to files, not built-in maps", spec)
+        file_only = sorted(k for k in ("rows", "nonfinite", "negative", "colour_space")
+                           if k in options)
+        if file_only or layout != "auto":
+            names = ", ".join(["layout"] * (layout != "auto") + file_only)
+            raise ShrefInputError(f"{names} apply to image files, not built-in maps", spec)
         try:
             return builtin_envmap(name, **{**params, **options})
         except ShrefInputError as exc:  # name the spec as the file at fault

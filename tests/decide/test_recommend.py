@@ -23,6 +23,7 @@ def test_band_limited_map_returns_its_band_limit(llvm_variant):
     rec = recommend("builtin:polynomial", tolerance=0.007, max_order=4, spp=256,
                     resolution=(64, 64), window=None)
     assert rec.status == "met" and rec.order == 2, rec.values
+    # order 1 must miss the tolerance (the map's quadratic part is order 2): not met below 2
     assert rec.values[1] > 0.007
 
 
@@ -42,6 +43,7 @@ def test_unreachable_tolerance_and_noise_floor(llvm_variant):
     # The constant map is exact at order 0; a tolerance below the noise resolution
     # cannot be certified from 64 spp: shref says to render more instead of guessing.
     tiny = recommend("builtin:constant", tolerance=1e-6, max_order=1, **FAST)
+    # the floor at 64 spp is measured 6.5e-3, far above the 1e-6 tolerance
     assert tiny.status == "needs_more_samples" and tiny.noise_floor > 1e-6
 
 
@@ -49,7 +51,13 @@ def test_window_comparison_uses_the_same_render(llvm_variant):
     rec = recommend("builtin:sun_sky", tolerance=0.15, max_order=4, spp=64,
                     resolution=(64, 64), window="hann")
     assert rec.windowed is not None and rec.window == "hann"
-    assert rec.window_changes_answer in (True, False)
+    # a windowed run was compared, so the answer is a bool, not None (was a tautology:
+    # `in (True, False)`)
+    assert isinstance(rec.window_changes_answer, bool)
+    # independent of the code: every window's band-0 factor is 1, so on the same render the
+    # order-0 error is identical, and Hann's band-1 factor is < 1, so orders >= 1 differ
+    assert rec.windowed.values[0] == rec.values[0]
+    assert all(rec.windowed.values[L] != rec.values[L] for L in range(1, 5))
     assert rec.windowed.noise_floor == rec.noise_floor
 
 
@@ -87,6 +95,9 @@ def test_cli_folder_writes_table_and_exit_codes(tmp_path, capsys, llvm_variant):
                  "-o", str(out)])
     assert code == 0
     doc = json.loads((out / "recommend.json").read_text())
+    # quantity, frame and SH convention stated
+    assert doc["quantity"].startswith("E/pi") and "Mitsuba 3 world frame" in doc["frame"]
+    assert doc["sh_convention"]["index"].startswith("l*(l+1)+m")
     orders = {r["envmap"].rsplit("/", 1)[-1]: r["order"] for r in doc["results"]}
     assert orders == {"const.exr": 0, "poly.exr": 1}  # order 1 error 1.3 % < 5 %
     assert "| map |" in (out / "recommend.md").read_text()
