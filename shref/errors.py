@@ -50,8 +50,12 @@ def read_text_file(path: str | PathLike, *, what: str = "file") -> tuple[Path, s
     ShrefInputError
         If the file is missing, a directory, unreadable or not UTF-8 text.
     """
+    from . import limits
+
     p = Path(path)
     try:
+        if p.is_file():  # size cap before reading (SHREF_MAX_JSON_BYTES, shref.limits)
+            limits.check_json_bytes(p.stat().st_size, path=p)
         return p, p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ShrefInputError(f"no such {what}", p) from None

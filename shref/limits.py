@@ -41,6 +41,7 @@ __all__ = [
     "check_render_pixels",
     "check_spp",
     "check_json_bytes",
+    "check_render_values",
 ]
 
 #: limit name -> (environment variable, default, what it counts)
@@ -49,6 +50,8 @@ LIMITS: dict[str, tuple[str, int, str]] = {
     "samples": ("SHREF_MAX_SAMPLES", 2**31, "Monte Carlo samples"),
     "render_pixels": ("SHREF_MAX_RENDER_PIXELS", 2**26, "render pixels"),
     "spp": ("SHREF_MAX_SPP", 2**16, "render samples per pixel"),
+    "render_values": ("SHREF_MAX_RENDER_VALUES", 2**28,
+                      "render film values (pixels x channels, incl. (L+1)^2 SH basis moments)"),
     "json_bytes": ("SHREF_MAX_JSON_BYTES", 64 * 2**20, "bytes of JSON input"),
 }
 
@@ -133,6 +136,18 @@ def check_spp(spp: int, *, path: str | PathLike | None = None, what: str = "the 
     """Refuse a samples-per-pixel count above ``SHREF_MAX_SPP``."""
     n = _dimension(spp, f"{what} samples per pixel", path)
     _refuse("spp", what, n, path)
+    return n
+
+
+def check_render_values(width: int, height: int, channels: int, *,
+                        path: str | PathLike | None = None, what: str = "the render") -> int:
+    """Refuse a film of ``width`` x ``height`` x ``channels`` float32 values above
+    ``SHREF_MAX_RENDER_VALUES`` (default 2^28, 1 GiB per copy): the SH basis moments add
+    (L+1)² channels per pixel, so order 100 at 256x256 would need 2.5 GiB per copy."""
+    w = _dimension(width, f"{what} width", path)
+    h = _dimension(height, f"{what} height", path)
+    n = w * h * _dimension(channels, f"{what} channel count", path)
+    _refuse("render_values", f"{what} ({w} x {h} pixels x {channels} channels)", n, path)
     return n
 
 

@@ -27,6 +27,7 @@ def test_project_builtin(tmp_path, capsys):
         (["project", "builtin:constant", "--order", "-1"], "must be >= 0"),
         (["project", "builtin:constant", "--order", "100000"], "limit"),
         (["project", "builtin:nonesuch", "--order", "2"], "unknown built-in"),
+        (["project", "builtin:constant?radiance=-1", "--order", "2"], "non-negative"),
         (["project", "builtin:constant", "--order", "2", "--method", "magic"],
          "unknown projection"),
     ],

@@ -23,6 +23,9 @@ __all__ = ["BUILTIN_MAPS", "DEFAULT_ENVMAP", "builtin_envmap", "constant_map", "
 def constant_map(*, radiance=(1.0, 1.0, 1.0)) -> AnalyticEnvMap:
     """L(ω) = radiance for every direction; irradiance E = π·radiance at every normal."""
     rgb = np.broadcast_to(np.asarray(radiance, dtype=np.float64), (3,)).copy()
+    if not (np.all(np.isfinite(rgb)) and np.all(rgb >= 0)):
+        # As for files (negative="error"): negative radiance has no physical meaning.
+        raise ValueError(f"radiance must be finite and non-negative, got {rgb.tolist()}")
 
     def exact(order: int) -> np.ndarray:
         out = np.zeros(((order + 1) ** 2, 3))

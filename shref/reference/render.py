@@ -38,7 +38,7 @@ import numpy as np
 
 from .._atomic import atomic_directory
 from ..errors import ShrefInputError
-from ..limits import check_render_pixels, check_spp
+from ..limits import check_render_pixels, check_render_values, check_spp
 from ..sh.coefficients import SHREF_CONVENTION, SHCoefficients
 from ..sh.rotation import change_frame
 from .integrator import (
@@ -458,8 +458,9 @@ def _render_moments(scene, path: Path, envmap, *, basis_order: int, spp: int, re
     mi_scene = load_scene(path, envmap, resolution=resolution)
     width, height = (int(v) for v in mi_scene.sensors()[0].film().size())
     check_render_pixels(width, height, path=path)  # a user scene's own film size
-    integrator = make_integrator(basis_order)
     names = ["R", "G", "B", "A"] + channel_layout(-1)  # the basis channels come after
+    check_render_values(width, height, len(names) + (basis_order + 1) ** 2, path=path)
+    integrator = make_integrator(basis_order)
     passes = _split_passes(spp, width * height)
 
     from tqdm import tqdm

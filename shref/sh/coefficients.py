@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .._atomic import atomic_write_text
-from ..errors import ShrefInputError
+from ..errors import ShrefInputError, read_text_file
 from .basis import coefficient_count, order_from_count
 from .irradiance import QUANTITIES, convolve_cosine, evaluate
 
@@ -238,20 +238,7 @@ def load_coefficients(path: str | PathLike) -> SHCoefficients:
     Files larger than ``SHREF_MAX_JSON_BYTES`` (see :mod:`shref.limits`) are refused
     before they are read.
     """
-    from .. import limits
-
-    p = Path(path)
-    try:
-        if p.is_dir():
-            raise ShrefInputError("is a directory, expected a coefficients JSON file", p)
-        limits.check_json_bytes(p.stat().st_size, path=p)
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ShrefInputError("no such file", p) from None
-    except UnicodeDecodeError as exc:
-        raise ShrefInputError(f"not UTF-8 text: {exc.reason} at byte {exc.start}", p) from None
-    except OSError as exc:
-        raise ShrefInputError(f"cannot read: {exc.strerror or exc}", p) from None
+    p, text = read_text_file(path, what="coefficients file")
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:

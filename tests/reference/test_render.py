@@ -397,3 +397,11 @@ def test_render_limits_refuse_before_rendering(monkeypatch):
     with pytest.raises(ShrefInputError, match="SHREF_MAX_RENDER_PIXELS"):
         render_reference("sphere", env, None, spp=1, resolution=(11, 10), cache=False,
                          progress=False)
+
+
+def test_absurd_sh_order_is_refused_not_rendered(capsys):
+    """Order 100 means 10,201 basis channels per pixel: refused before Mitsuba runs."""
+    out = main(["render", "sphere", "--envmap", "builtin:constant", "--orders", "0-100",
+                "--resolution", "256x256", "--no-cache", "-o", "/nonexistent/x"])
+    assert out == 2
+    assert "SHREF_MAX_RENDER_VALUES" in capsys.readouterr().err

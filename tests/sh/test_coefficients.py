@@ -59,7 +59,7 @@ def test_bad_files_name_the_problem(tmp_path, content, message):
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(ShrefInputError, match="no such file"):
+    with pytest.raises(ShrefInputError, match="no such coefficients file"):
         load_coefficients(tmp_path / "nope.json")
 
 
