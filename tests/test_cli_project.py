@@ -14,6 +14,8 @@ def test_project_builtin(tmp_path, capsys):
     assert main(["project", "builtin:constant?radiance=2", "--order", "3", "-o", str(out)]) == 0
     sh = load_coefficients(out)
     assert sh.order == 3
+    # c_00 = L·√(4π) exactly (exact quadrature; repr() JSON round trip is exact): float64
+    # rounding of the quadrature sum only
     np.testing.assert_allclose(sh.coefficients[0], 2 * np.sqrt(4 * np.pi), rtol=1e-14)
     assert "wrote" in capsys.readouterr().out
 
@@ -25,6 +27,7 @@ def test_project_builtin(tmp_path, capsys):
         (["project", "builtin:constant", "--order", "-1"], "must be >= 0"),
         (["project", "builtin:constant", "--order", "100000"], "limit"),
         (["project", "builtin:nonesuch", "--order", "2"], "unknown built-in"),
+        (["project", "builtin:constant?radiance=-1", "--order", "2"], "non-negative"),
         (["project", "builtin:constant", "--order", "2", "--method", "magic"],
          "unknown projection"),
     ],

@@ -23,16 +23,17 @@ COMMANDS = {
     "report": ".report",
     "recommend": ".recommend",
     "gate": ".gate",
+    "bench": ".bench",
 }
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # usage errors: exit 2 with one clear line
-        self.print_usage(sys.stderr)
-        self.exit(2, f"shref: error: {message}\n")
+        self.exit(2, f"shref: error: {message} (see '{self.prog} --help')\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``shref`` parser with every subcommand of :data:`COMMANDS` registered."""
     from .. import __version__
 
     parser = _Parser(prog="shref", description="Reference validator for SH diffuse lighting.")

@@ -19,11 +19,16 @@ import json
 import time
 from os import PathLike
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .._atomic import atomic_write_text
 from ..errors import ShrefInputError
 from .gate_file import GateCheck, read_gate_file
 from .measure import METRICS, metric_value
+
+if TYPE_CHECKING:
+    from ..envmap.base import EnvMap
+    from ..sh.coefficients import SHCoefficients
 
 __all__ = ["CheckResult", "GateOutcome", "run", "measure_check", "RESULTS_FORMAT"]
 
@@ -43,6 +48,7 @@ class CheckResult:
     details: dict = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict:
+        """This check's entry of the results JSON (plain JSON types)."""
         c = self.check
         return {"name": c.name, "scene": c.scene, "envmap": c.envmap, "order": c.order,
                 "metric": c.metric, "reference": c.reference, "window": c.window,
@@ -68,8 +74,13 @@ class GateOutcome:
         return 0 if self.passed else 1
 
     def to_json(self) -> dict:
+        """The results JSON: checks, with the quantity, frame and SH convention stated."""
+        from ..sh.coefficients import SHREF_CONVENTION
+
         return {"format": RESULTS_FORMAT,
                 "quantity": "E/pi (radiance of a white Lambertian surface), linear Rec.709",
+                "frame": SHREF_CONVENTION["world_frame"],
+                "sh_convention": SHREF_CONVENTION,
                 "passed": self.passed, "seconds": self.seconds,
                 "checks": [r.to_json() for r in self.results]}
 
@@ -108,7 +119,7 @@ def _baseline_value(baseline: dict, check: GateCheck) -> float | None:
 GATE_BASIS_ORDER = 8
 
 
-def check_coefficients(check: GateCheck, envmap):
+def check_coefficients(check: GateCheck, envmap: EnvMap) -> SHCoefficients:
     """The coefficients a check judges: the user's file (in its convention) or shref's."""
     from ..sh import load_coefficients, project
 

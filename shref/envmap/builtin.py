@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import ShrefInputError
 from .analytic import AnalyticEnvMap
+from .base import EnvMap
 from .sky import sun_disk_map, sun_sky_map
 from .sunsky import sunsky_map
 
@@ -22,6 +23,9 @@ __all__ = ["BUILTIN_MAPS", "DEFAULT_ENVMAP", "builtin_envmap", "constant_map", "
 def constant_map(*, radiance=(1.0, 1.0, 1.0)) -> AnalyticEnvMap:
     """L(ω) = radiance for every direction; irradiance E = π·radiance at every normal."""
     rgb = np.broadcast_to(np.asarray(radiance, dtype=np.float64), (3,)).copy()
+    if not (np.all(np.isfinite(rgb)) and np.all(rgb >= 0)):
+        # As for files (negative="error"): negative radiance has no physical meaning.
+        raise ValueError(f"radiance must be finite and non-negative, got {rgb.tolist()}")
 
     def exact(order: int) -> np.ndarray:
         out = np.zeros(((order + 1) ** 2, 3))
@@ -76,7 +80,7 @@ BUILTIN_MAPS = {"constant": constant_map, "polynomial": polynomial_map,
 DEFAULT_ENVMAP = "builtin:sunsky"
 
 
-def builtin_envmap(name: str, **params):
+def builtin_envmap(name: str, **params: object) -> EnvMap:
     """Build the built-in map ``name`` (see :data:`BUILTIN_MAPS`) with keyword parameters."""
     try:
         factory = BUILTIN_MAPS[name]
@@ -86,5 +90,7 @@ def builtin_envmap(name: str, **params):
         ) from None
     try:
         return factory(**params)
-    except (TypeError, ValueError) as exc:  # unknown keyword, wrong shape, not a number
+    except ShrefInputError:
+        raise
+    except (TypeError, ValueError) as exc:  # e.g. radiance=x: not a traceback but exit 2
         raise ShrefInputError(f"bad parameters for built-in map {name!r}: {exc}") from None
