@@ -159,7 +159,8 @@ class Convention:
         elif not isinstance(self.condon_shortley_phase, bool):
             raise bad("condon_shortley_phase must be true or false for orthonormal forms")
         f = np.array(self.world_to_dirn, dtype=np.float64)
-        if f.shape != (3, 3) or not np.allclose(f @ f.T, np.eye(3), atol=1e-9):
+        if f.shape != (3, 3) or not np.all(np.isfinite(f)) or not np.allclose(
+                f @ f.T, np.eye(3), atol=1e-9):
             raise bad("world_to_dirn must be an orthogonal 3x3 matrix")
         f.setflags(write=False)
         object.__setattr__(self, "world_to_dirn", f)
