@@ -10,7 +10,7 @@ from __future__ import annotations
 from os import PathLike
 from pathlib import Path
 
-__all__ = ["ShrefInputError", "read_text_file"]
+__all__ = ["ShrefInputError", "read_text_file", "parse_json", "read_json_file"]
 
 
 class ShrefInputError(ValueError):
@@ -66,3 +66,27 @@ def read_text_file(path: str | PathLike, *, what: str = "file") -> tuple[Path, s
                               f"{exc.start})", p) from None
     except OSError as exc:
         raise ShrefInputError(f"cannot read {what}: {exc.strerror or exc}", p) from None
+
+
+def parse_json(text: str, path: str | PathLike | None = None):
+    """``json.loads`` whose every failure is a :class:`ShrefInputError` naming ``path``.
+
+    Covers syntax errors (with the line), nesting deep enough to exhaust recursion, and
+    integer literals beyond Python's digit limit.
+    """
+    import json
+
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ShrefInputError(f"invalid JSON at line {exc.lineno}: {exc.msg}", path) from None
+    except RecursionError:
+        raise ShrefInputError("invalid JSON: nested too deeply", path) from None
+    except ValueError as exc:  # e.g. an integer literal beyond Python's digit limit
+        raise ShrefInputError(f"invalid JSON: {exc}", path) from None
+
+
+def read_json_file(path: str | PathLike, *, what: str = "file") -> tuple[Path, object]:
+    """:func:`read_text_file` then :func:`parse_json`: the path and the parsed document."""
+    p, text = read_text_file(path, what=what)
+    return p, parse_json(text, p)

@@ -20,10 +20,9 @@ Files in such a convention are read and written as ``{"convention": ..., "quanti
 
 from __future__ import annotations
 
-import json
 from os import PathLike
 
-from ..errors import ShrefInputError, read_text_file
+from ..errors import ShrefInputError, parse_json, read_text_file
 from .base import Convention
 
 __all__ = ["load_convention_file", "convention_from_dict"]
@@ -84,10 +83,5 @@ def load_convention_file(path: str | PathLike) -> Convention:
         except ValueError as exc:  # e.g. an integer beyond Python's 4300-digit limit
             raise ShrefInputError(f"invalid TOML: {exc}", p) from None
     else:
-        try:
-            doc = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ShrefInputError(f"invalid JSON at line {exc.lineno}: {exc.msg}", p) from None
-        except (RecursionError, ValueError) as exc:  # nested too deeply, 5000-digit integers
-            raise ShrefInputError(f"invalid JSON: {type(exc).__name__}: {exc}", p) from None
+        doc = parse_json(text, p)
     return convention_from_dict(doc, path=p)

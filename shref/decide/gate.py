@@ -18,11 +18,10 @@ import dataclasses
 import json
 import time
 from os import PathLike
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .._atomic import atomic_write_text
-from ..errors import ShrefInputError
+from ..errors import ShrefInputError, read_json_file
 from .gate_file import GateCheck, read_gate_file
 from .measure import METRICS, metric_value
 
@@ -86,13 +85,7 @@ class GateOutcome:
 
 
 def _load_baseline(path: str | PathLike) -> dict:
-    p = Path(path)
-    try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ShrefInputError("no such baseline file", p) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ShrefInputError(f"cannot read baseline: {exc}", p) from None
+    p, doc = read_json_file(path, what="baseline file")
     if not isinstance(doc, dict) or doc.get("format") not in (RESULTS_FORMAT, "shref.metrics/1"):
         raise ShrefInputError(
             f"baseline must be a gate results JSON ({RESULTS_FORMAT}) or a report's "

@@ -15,7 +15,7 @@ import re
 import numpy as np
 
 from ..conventions.base import POLYNOMIAL_CONSTANTS, Convention, phase_signs
-from ..errors import ShrefInputError
+from ..errors import ShrefInputError, parse_json
 from ..sh.coefficients import FORMAT_ID, SHCoefficients
 
 __all__ = ["DOCUMENT_FORMATS", "coefficient_label"]
@@ -38,14 +38,7 @@ def _dumps(doc) -> str:
 
 
 def _json(text: str, path):
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ShrefInputError(f"invalid JSON at line {exc.lineno}: {exc.msg}", path) from None
-    except RecursionError:
-        raise ShrefInputError("invalid JSON: nested too deeply", path) from None
-    except ValueError as exc:  # e.g. an integer literal beyond Python's digit limit
-        raise ShrefInputError(f"invalid JSON: {exc}", path) from None
+    return parse_json(text, path)
 
 
 def _array(value, path, what: str) -> np.ndarray:

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .._atomic import atomic_write_text
-from ..errors import ShrefInputError, read_text_file
+from ..errors import ShrefInputError, read_json_file
 from .basis import coefficient_count, order_from_count
 from .irradiance import QUANTITIES, convolve_cosine, evaluate
 
@@ -238,13 +238,5 @@ def load_coefficients(path: str | PathLike) -> SHCoefficients:
     Files larger than ``SHREF_MAX_JSON_BYTES`` (see :mod:`shref.limits`) are refused
     before they are read.
     """
-    p, text = read_text_file(path, what="coefficients file")
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ShrefInputError(f"invalid JSON at line {exc.lineno}: {exc.msg}", p) from None
-    except RecursionError:
-        raise ShrefInputError("invalid JSON: nested too deeply", p) from None
-    except ValueError as exc:  # e.g. an integer literal beyond Python's digit limit
-        raise ShrefInputError(f"invalid JSON: {exc}", p) from None
+    p, doc = read_json_file(path, what="coefficients file")
     return SHCoefficients.from_json_dict(doc, path=p)

@@ -139,3 +139,15 @@ def test_pytest_helpers(tmp_path):
         assert_check(checks[1], measure=bad)
     with pytest.raises(AssertionError, match="gate failed"):
         assert_gate(p, measure=bad)
+
+
+@pytest.mark.parametrize("content, message", [
+    ("[" * 100000, "nested too deeply"),
+    ("{\"format\": " + "9" * 5000 + "}", "invalid JSON"),
+    ("{", "invalid JSON at line 1"),
+])
+def test_hostile_baseline_files(tmp_path, content, message):
+    p = _write(tmp_path, GOOD)
+    (tmp_path / "b.json").write_text(content)
+    with pytest.raises(ShrefInputError, match=message):
+        gate.run(p, baseline=tmp_path / "b.json", measure=_fake_measure({}), progress=False)
