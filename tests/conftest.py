@@ -45,6 +45,15 @@ def cuda_variant() -> str:
 
 
 @pytest.fixture(autouse=True, scope="session")
+def _hermetic_render_cache(tmp_path_factory):
+    """Renders cached for this test session only, never in the user's ~/.cache/shref."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SHREF_CACHE_DIR", str(tmp_path_factory.mktemp("render-cache")))
+    yield
+    mp.undo()
+
+
+@pytest.fixture(autouse=True, scope="session")
 def _default_variant():
     """Tests compute with llvm_ad_rgb unless they ask for another variant."""
     from shref._backend import BackendError, select_variant
