@@ -12,11 +12,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``shref export`` and its options on the subcommand parsers ``sub``."""
     p = sub.add_parser("export", help="write coefficients in a peer's or a shader's form")
     p.add_argument("coefficients", help="shref coefficients JSON (from `shref project`)")
+    from ..conventions import CONVENTIONS
+
     p.add_argument("--format", required=True,
                    help="seed | glsl | hlsl | json (three.js LightProbe) | a convention "
-                        "name (shref, rh2001, threejs, filament, filament-sh, "
-                        "filament-sh-irradiance, google-sh, babylon, unity) | a .toml/.json "
-                        "convention file")
+                        f"name ({', '.join(CONVENTIONS)}) | a .toml/.json convention file")
     p.add_argument("--quantity", choices=("irradiance", "exitant"), default=None,
                    help="what the exported evaluation returns where the form allows a "
                         "choice (seed, glsl, hlsl): irradiance E or exitant E/pi")

@@ -1,4 +1,4 @@
-"""A synthetic stand-in for ``shref.reference.render.ReferenceRender``.
+"""A synthetic ``shref.reference.render.ReferenceRender`` (no Mitsuba involved).
 
 An orthographic view of the unit sphere: covered pixels get the analytic normal, the
 "true" image is the SH irradiance E/π of a map at its highest order (exact for a map of
@@ -8,19 +8,9 @@ standard deviation ``sigma``.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
-
-@dataclasses.dataclass
-class SyntheticRender:
-    shadowed: np.ndarray
-    unshadowed: np.ndarray
-    normal: np.ndarray
-    mask: np.ndarray
-    sh: dict
-    metadata: dict
+from shref.reference.render import ReferenceRender
 
 
 def sphere_normals(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -34,7 +24,7 @@ def sphere_normals(n: int) -> tuple[np.ndarray, np.ndarray]:
     return normal, mask
 
 
-def synthetic_render(sh, *, orders, truth=None, n=64, sigma=0.02, seed=0) -> SyntheticRender:
+def synthetic_render(sh, *, orders, truth=None, n=64, sigma=0.02, seed=0) -> ReferenceRender:
     """Render ``sh`` (radiance coefficients) per order; ``truth(normals) -> E/π`` optional."""
     normal, mask = sphere_normals(n)
     flat = normal.reshape(-1, 3)
@@ -50,6 +40,6 @@ def synthetic_render(sh, *, orders, truth=None, n=64, sigma=0.02, seed=0) -> Syn
     per_order = {L: image(lambda d, L=L: sh.truncated(L).irradiance(d, divide_by_pi=True))
                  for L in orders}
     f32 = np.float32
-    return SyntheticRender(refs.astype(f32), refs.astype(f32), normal.astype(f32), mask,
+    return ReferenceRender(refs.astype(f32), refs.astype(f32), normal.astype(f32), mask,
                            {L: v.astype(f32) for L, v in per_order.items()},
                            {"synthetic": True, "sigma": sigma, "true": true})
