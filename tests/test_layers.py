@@ -3,8 +3,8 @@
 Stages, lowest first (a module may import its own stage and the ones below):
 
     errors, _version, _atomic, _backend  ->  registry, limits, io, _parse  ->  envmap  ->  sh
-    ->  conventions  ->  export  ->  reference  ->  measure  ->  report  ->  decide
-    ->  bench  ->  cli
+    ->  conventions  ->  export  ->  reference  ->  measure  ->  report  ->  sweep
+    ->  decide  ->  bench  ->  cli
 
 Every import counts, at module level or inside a function (a deferred import is still a
 dependency), and so does importing the package root ``shref`` (the public facade, which
@@ -31,6 +31,7 @@ STAGES = [
     ("reference", ["reference"]),
     ("measure", ["measure"]),
     ("report", ["report"]),
+    ("sweep", ["sweep"]),
     ("decide", ["decide"]),
     ("bench", ["bench"]),
     ("cli", ["cli", "__main__"]),

@@ -23,6 +23,7 @@ COMMANDS = {
     "report": ".report",
     "recommend": ".recommend",
     "gate": ".gate",
+    "sweep": ".sweep",
     "bench": ".bench",
 }
 

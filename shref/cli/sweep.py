@@ -1,0 +1,172 @@
+"""``shref sweep``: every map × scene × prediction on Dask, resumable, into a database.
+
+``shref sweep MAPS... -o DIR`` measures; re-running the same command resumes (finished
+tasks are skipped by map content hash and settings). ``shref sweep --summary DIR``
+writes the summary of what the database holds, at any time. Exit codes: 0 every task
+measured, 1 some tasks failed (recorded with their errors, listed), 2 bad input, 3 no
+backend, 130 interrupted (everything finished so far is kept).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+from ..errors import ShrefInputError
+
+__all__ = ["add_parser", "run"]
+
+DEFAULT_SCENES = "sphere"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``shref sweep`` and its options on the subcommand parsers ``sub``."""
+    from .common import add_envmap_options
+
+    p = sub.add_parser(
+        "sweep", help="measure a library of maps on Dask into a database (resumable)",
+        description="Measure every map (files, folders searched recursively, builtin: specs) "
+                    "on every scene, each prediction of shref.measure against every "
+                    "reference, on Dask distributed; results go to DIR/sweep.sqlite as tasks "
+                    "finish. Re-running the same command resumes. See docs/sweep.md.")
+    p.add_argument("maps", nargs="*", metavar="MAPS",
+                   help="map files, folders of maps, or builtin:NAME specs")
+    p.add_argument("-o", "--output", metavar="DIR", help="sweep folder (database, summary)")
+    p.add_argument("--summary", metavar="DIR", default=None,
+                   help="only write the summary of the sweep in DIR (any time, also during "
+                        "a run) and exit")
+    p.add_argument("--scenes", default=DEFAULT_SCENES,
+                   help=f"comma-separated scenes (names or XML files; default {DEFAULT_SCENES})")
+    p.add_argument("--orders", default="0-8", help="SH orders, e.g. 0-8 (default 0-8)")
+    p.add_argument("--models", default=None,
+                   help="lighting models to measure beside SH (RunSettings.models)")
+    p.add_argument("--occlusion", default=None,
+                   help="occlusion treatments to measure (RunSettings.occlusion)")
+    p.add_argument("--reference", default=None,
+                   help="reference the recommendations judge against (default: unshadowed)")
+    p.add_argument("--window", default=None, help="also measure each order windowed")
+    p.add_argument("--spp", type=int, default=256,
+                   help="samples per pixel of each reference seed (default 256)")
+    p.add_argument("--resolution", default="256x256", help="render size WxH (default 256x256)")
+    p.add_argument("--seed", type=int, default=0, help="first reference seed (default 0)")
+    p.add_argument("--metric", default=None, help="metric of the recommendations "
+                   "(default rel_rmse)")
+    p.add_argument("--tolerance", type=float, default=None,
+                   help="tolerance of the recommendations (default 0.01)")
+    p.add_argument("--scheduler", default="local",
+                   help="local (one worker per core, default), local:N, tcp://HOST:PORT (an "
+                        "existing Dask scheduler) or serial (in this process)")
+    p.add_argument("--retries", type=int, default=2,
+                   help="extra attempts of a task that failed other than by bad input "
+                        "(default 2)")
+    p.add_argument("--drjit-threads", type=int, default=None,
+                   help="Dr.Jit threads per worker (default: the CPUs of its host shared "
+                        "among the Dask threads there; 1 per worker for local)")
+    p.add_argument("--dashboard-address", default=":8787",
+                   help="where a local cluster serves the Dask dashboard (default :8787; "
+                        "'none' for none)")
+    p.add_argument("--export", action="append", default=[], metavar="FILE",
+                   help="also export the results to FILE.parquet or FILE.csv (repeatable)")
+    p.add_argument("--no-cache", action="store_true", help="do not use the render cache")
+    p.add_argument("--no-summary", action="store_true", help="do not write the summary")
+    p.add_argument("--no-progress", action="store_true", help="no progress display")
+    add_envmap_options(p)
+    p.set_defaults(handler=run)
+
+
+def _list(text: str | None) -> tuple[str, ...]:
+    return tuple(x.strip() for x in (text or "").split(",") if x.strip())
+
+
+def _optional_fields(args: argparse.Namespace) -> dict:
+    """``models``/``occlusion`` for RunSettings, only where this shref has those fields."""
+    from ..measure.settings import RunSettings
+
+    fields = {f.name for f in dataclasses.fields(RunSettings)}
+    out = {}
+    for option, field in (("models", "models"), ("occlusion", "occlusion")):
+        value = getattr(args, option)
+        if value is None:
+            continue
+        if field not in fields:
+            raise ShrefInputError(
+                f"--{option} needs a shref whose RunSettings has a {field!r} field; this one "
+                f"(fields: {', '.join(sorted(fields))}) does not measure {option} yet")
+        out[field] = _list(value)
+    return out
+
+
+def _settings(args: argparse.Namespace) -> list:
+    from .common import parse_orders, parse_resolution, settings_from_args
+
+    scenes = _list(args.scenes)
+    if not scenes:
+        raise ShrefInputError("--scenes names no scene")
+    fields = dict(orders=parse_orders(args.orders), spp=args.spp,
+                  resolution=parse_resolution(args.resolution), seed=args.seed,
+                  window=None if args.window in (None, "none") else args.window,
+                  cache=not args.no_cache, **_optional_fields(args))
+    if args.reference is not None:
+        fields["reference"] = args.reference
+    if args.metric is not None:
+        fields["metric"] = args.metric
+    if args.tolerance is not None:
+        fields["tolerance"] = args.tolerance
+    return [settings_from_args(args, scene=scene, **fields) for scene in scenes]
+
+
+def _summary_only(args: argparse.Namespace) -> int:
+    from ..sweep.export import export_results
+    from ..sweep.summary import write_summary
+
+    if args.maps:
+        raise ShrefInputError("--summary DIR takes no maps (it reads the database in DIR)")
+    files = write_summary(args.summary, metric=args.metric, tolerance=args.tolerance,
+                          reference=args.reference)
+    print(f"summary: {files['html']}\n         {files['markdown']}, {files['json']}")
+    for target in args.export:
+        n = export_results(args.summary, target)
+        print(f"exported {n} rows to {target}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``shref sweep``; returns the exit code (bad input raises ``ShrefInputError``)."""
+    from ..sweep.runner import run_sweep
+    from ..sweep.scheduler import parse_scheduler
+
+    if args.summary is not None:
+        return _summary_only(args)
+    if not args.maps:
+        raise ShrefInputError("name the maps to sweep (files, folders or builtin: specs), or "
+                              "--summary DIR")
+    if not args.output:
+        raise ShrefInputError("-o DIR is required: the sweep folder (database and summary)")
+    if args.retries < 0:
+        raise ShrefInputError(f"--retries must be >= 0, got {args.retries}")
+    if args.drjit_threads is not None and args.drjit_threads < 1:
+        raise ShrefInputError(f"--drjit-threads must be >= 1, got {args.drjit_threads}")
+    for target in args.export:
+        if not target.lower().endswith((".parquet", ".csv")):
+            raise ShrefInputError("export format must be .parquet or .csv (by the suffix)",
+                                  target)
+    spec = parse_scheduler(args.scheduler)
+    settings = _settings(args)
+    dashboard = None if args.dashboard_address in ("none", "") else args.dashboard_address
+    outcome = run_sweep(args.maps, settings, args.output, scheduler=spec,
+                        retries=args.retries, variant=args.variant,
+                        drjit_threads=args.drjit_threads, progress=not args.no_progress,
+                        summary=not args.no_summary, dashboard_address=dashboard)
+    if outcome.summary:
+        print(f"summary: {outcome.summary['html']}\n         {outcome.summary['markdown']}")
+    print(f"database: {outcome.database}")
+    for target in args.export:
+        from ..sweep.export import export_results
+
+        n = export_results(args.output, target)
+        print(f"exported {n} rows to {target}")
+    if outcome.failed:
+        print(f"shref: {outcome.failed} of {outcome.planned} tasks failed (listed above and "
+              "in the summary)", file=sys.stderr)
+    return outcome.exit_code

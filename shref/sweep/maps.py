@@ -1,0 +1,169 @@
+"""The maps of a sweep: files, folders, cube-face sets and built-in specs, and their identity.
+
+:func:`expand_maps` turns what a user names on the command line into one map spec per
+environment map, in a stable order:
+
+* a file (``.exr``, ``.hdr``, ``.rgbe``, ``.pfm``) is one map, by its absolute path;
+* a folder is searched recursively; inside one directory, six files whose names differ
+  only by a cube-face word of one naming of :data:`~shref.envmap.read_cube.FACE_NAMINGS`
+  (``sky_px.hdr`` ... ``sky_nz.hdr``) are one cube map, the pattern ``sky_{face}.hdr``
+  (as :func:`shref.envmap.load_envmap` reads it); every other image file is one map;
+* ``builtin:NAME[?k=v&...]`` specs and ``{face}`` patterns are kept as given.
+
+:func:`map_content_hash` is the SHA-256 of what a map *is*: the bytes of its file (of its
+six face files, in px nx py ny pz nz order, for a cube-face set), or for a built-in map
+its spec and the shref version that computes it. A sweep identifies a task by this hash
+(with the map's path and the settings), so an edited map file is measured again and an
+unchanged one never is. Hashing happens on the worker that measures the map: the client
+never needs to read the maps.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+from collections.abc import Iterable
+from pathlib import Path
+
+from .._version import __version__
+from ..envmap.imageio import IMAGE_SUFFIXES
+from ..envmap.load import BUILTIN_PREFIX
+from ..envmap.read_cube import FACE_NAMINGS
+from ..errors import ShrefInputError
+
+__all__ = ["expand_maps", "map_content_hash", "map_files", "display_names"]
+
+_FACE_WORD = re.compile(r"^(?P<prefix>.*?)(?P<sep>[_\-.]?)(?P<word>[A-Za-z]+)$")
+_BLOCK = 1 << 20
+
+
+def _is_spec(spec: str) -> bool:
+    return spec.startswith(BUILTIN_PREFIX) or "{face}" in spec
+
+
+def _group_cube_faces(files: list[Path]) -> list[Path | str]:
+    """The files of one directory, with complete six-face sets replaced by their pattern."""
+    by_stem: dict[tuple, dict[str, Path]] = {}
+    for f in files:
+        m = _FACE_WORD.match(f.stem)
+        if m is None:
+            continue
+        by_stem.setdefault((m["prefix"], m["sep"], f.suffix), {})[m["word"]] = f
+    grouped: dict[Path, str] = {}
+    for (prefix, sep, suffix), words in by_stem.items():
+        for naming in FACE_NAMINGS.values():
+            if all(w in words for w in naming):
+                pattern = str(files[0].parent / f"{prefix}{sep}{{face}}{suffix}")
+                for w in naming:
+                    grouped[words[w]] = pattern
+                break
+    out: list[Path | str] = []
+    for f in files:
+        if f not in grouped:
+            out.append(f)
+        elif grouped[f] not in out:
+            out.append(grouped[f])
+    return out
+
+
+def _scan(folder: Path) -> list[str]:
+    out: list[str] = []
+    for root, dirs, names in os.walk(folder, followlinks=True):
+        dirs.sort()
+        files = sorted(Path(root) / n for n in names
+                       if Path(n).suffix.lower() in IMAGE_SUFFIXES and not n.startswith("."))
+        out += [str(f) for f in _group_cube_faces(files)]
+    return out
+
+
+def expand_maps(specs: Iterable[str]) -> list[str]:
+    """One spec per map (module docstring), duplicates dropped, in the order given.
+
+    Raises
+    ------
+    ShrefInputError
+        A path that does not exist, a folder without maps, or no maps at all.
+    """
+    out: list[str] = []
+    for spec in specs:
+        spec = str(spec)
+        if _is_spec(spec):
+            found = [spec if spec.startswith(BUILTIN_PREFIX) else str(Path(spec).absolute())]
+        else:
+            p = Path(spec).expanduser()
+            if p.is_dir():
+                found = _scan(p.absolute())
+                if not found:
+                    raise ShrefInputError(
+                        f"folder holds no maps ({', '.join(IMAGE_SUFFIXES)}, searched "
+                        "recursively)", p)
+            elif p.is_file():
+                found = [str(p.absolute())]
+            else:
+                raise ShrefInputError("no such map file or folder", p)
+        out += [f for f in found if f not in out]
+    if not out:
+        raise ShrefInputError("no maps given: name map files, folders or builtin: specs")
+    return out
+
+
+def map_files(spec: str) -> list[Path]:
+    """The files a map spec reads (none for a built-in map), in face order for cube faces."""
+    if spec.startswith(BUILTIN_PREFIX):
+        return []
+    if "{face}" in spec:
+        for naming in FACE_NAMINGS.values():
+            paths = [Path(spec.replace("{face}", w)) for w in naming]
+            if all(p.is_file() for p in paths):
+                return paths
+        raise ShrefInputError("cube-face pattern matches no complete set of six files", spec)
+    return [Path(spec)]
+
+
+def _file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(_BLOCK), b""):
+                h.update(block)
+    except OSError as exc:
+        raise ShrefInputError(f"cannot read the map ({exc.strerror})", path) from None
+    return h.hexdigest()
+
+
+def map_content_hash(spec: str) -> str:
+    """SHA-256 (hex) of a map's content (module docstring).
+
+    A single file's hash is the SHA-256 of its bytes (what ``sha256sum`` prints); a
+    cube-face set's is the SHA-256 of its six files' hex digests, in face order, joined
+    by newlines; a built-in map's is that of ``"<spec>\\0shref <version>"``.
+
+    Raises
+    ------
+    ShrefInputError
+        A file that cannot be read.
+    """
+    if spec.startswith(BUILTIN_PREFIX):
+        return hashlib.sha256(f"{spec}\0shref {__version__}".encode()).hexdigest()
+    files = map_files(spec)
+    if len(files) == 1:
+        return _file_sha256(files[0])
+    return hashlib.sha256("\n".join(_file_sha256(f) for f in files).encode()).hexdigest()
+
+
+def display_names(specs: Iterable[str]) -> dict[str, str]:
+    """spec -> a short name for tables: the path below the maps' common folder."""
+    specs = list(dict.fromkeys(specs))
+    files = [s for s in specs if not s.startswith(BUILTIN_PREFIX)]
+    try:
+        root = os.path.commonpath([os.path.dirname(s) for s in files]) if files else ""
+    except ValueError:  # mixed absolute and relative paths
+        root = ""
+    out = {}
+    for s in specs:
+        if s.startswith(BUILTIN_PREFIX) or not root:
+            out[s] = s
+        else:
+            out[s] = os.path.relpath(s, root)
+    return out

@@ -1,0 +1,288 @@
+"""``run_sweep``: every map × scene measured once, results committed as they arrive, resumable.
+
+Plan: the maps (:func:`~shref.sweep.maps.expand_maps`) × the scenes, one
+:class:`~shref.sweep.task.SweepTask` each, map by map. For each task the database says
+which content hashes of that map are already finished under the task's settings key
+(:meth:`~shref.sweep.database.SweepDatabase.known`); the worker hashes the map and skips
+a known content, so a re-run of the same command measures only what is new, changed,
+or failed with retries left. Tasks likely to be skipped are submitted first (they clear
+in milliseconds).
+
+As each task returns, the client (the only writer) commits it in one transaction; a
+failed attempt is committed too, then retried (up to ``retries`` more attempts; bad
+input never), so a crash between attempts keeps the count. What can be lost by a crash,
+``kill -9`` of the client, or Ctrl-C is the tasks in flight, nothing committed; a worker
+killed mid-task costs that task one attempt and the run goes on.
+
+One sweep at a time writes a folder: :func:`run_sweep` holds an exclusive ``flock`` on
+``DIR/.sweep.lock`` (released by the kernel if the process dies), and a second writer is
+refused with the first one's pid.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import shlex
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from datetime import datetime, timezone
+from os import PathLike
+from pathlib import Path
+
+from ..errors import ShrefInputError
+from ..measure.settings import RunSettings
+from .database import SweepDatabase
+from .maps import expand_maps
+from .progress import SweepProgress, format_duration
+from .scheduler import Executor, SchedulerSpec, open_executor, parse_scheduler
+from .task import SweepTask, TaskResult, settings_key
+
+__all__ = ["run_sweep", "plan_tasks", "SweepOutcome", "folder_lock", "DEFAULT_RETRIES"]
+
+#: Extra attempts after a failure that is not bad input (a dead worker, a transient error).
+DEFAULT_RETRIES = 2
+
+_LOCK = ".sweep.lock"
+
+
+@dataclasses.dataclass
+class SweepOutcome:
+    """What one :func:`run_sweep` did.
+
+    ``computed`` tasks were measured in this run, ``skipped`` were already in the
+    database (unchanged content), ``failed`` failed for good (this run or before; see
+    ``failures``), ``retried`` attempts were repeated. ``exit_code``: 0 when every task
+    is measured, 1 when any failed.
+    """
+
+    directory: Path
+    database: Path
+    run_id: int
+    scheduler: str
+    dashboard: str | None
+    planned: int
+    computed: int = 0
+    skipped: int = 0
+    failed: int = 0
+    retried: int = 0
+    failures: list[dict] = dataclasses.field(default_factory=list)
+    wall_s: float = 0.0
+    summary: dict | None = None
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.failed == 0 else 1
+
+
+@contextlib.contextmanager
+def folder_lock(directory: str | PathLike):
+    """Hold the exclusive writer lock of a sweep folder (module docstring)."""
+    import fcntl
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / _LOCK
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 200, 0).decode(errors="replace").strip() or "another process"
+            raise ShrefInputError(f"another sweep is writing this folder ({holder}); wait for "
+                                  "it or use another -o", directory) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()} since "
+                      f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M:%S} UTC\n".encode(), 0)
+        yield path
+    finally:
+        os.close(fd)
+
+
+def plan_tasks(maps: Sequence[str], settings: Sequence[RunSettings]) -> list[SweepTask]:
+    """One task per map × settings (scene), map by map; ``known`` left empty."""
+    keys = {s: settings_key(s) for s in settings}
+    return [SweepTask(settings=s.replace(envmap=m), settings_key=keys[s])
+            for m in maps for s in settings]
+
+
+def _failure(task: SweepTask, exc: BaseException) -> TaskResult:
+    """The result of a task that never returned (its worker died, it was cancelled)."""
+    name = type(exc).__name__
+    if name == "KilledWorker":
+        text = ("KilledWorker: the worker process died while running this task (killed, or "
+                "out of memory: see docs/scaling.md for the memory a map needs)")
+    else:
+        text = f"{name}: {exc}"
+    now = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+    return TaskResult(task=task, status="failed", error=text, error_kind="error",
+                      started_utc=now, finished_utc=now)
+
+
+def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings],
+              output_dir: str | PathLike, *, scheduler: str | SchedulerSpec = "local",
+              retries: int = DEFAULT_RETRIES, variant: str | None = None,
+              drjit_threads: int | None = None, progress: bool = True,
+              command: str | None = None, summary: bool = True,
+              dashboard_address: str | None = ":8787",
+              on_result: Callable[[TaskResult, Executor], None] | None = None,
+              log=None) -> SweepOutcome:
+    """Measure every map under every settings (one per scene) into ``output_dir``.
+
+    Parameters
+    ----------
+    maps
+        Map files, folders (searched recursively; cube-face sets grouped) and
+        ``builtin:`` specs (:func:`~shref.sweep.maps.expand_maps`).
+    settings
+        One :class:`~shref.measure.settings.RunSettings` per scene (their ``envmap`` is
+        replaced by each map).
+    output_dir
+        The sweep folder: ``sweep.sqlite``, the summary, the lock.
+    scheduler
+        ``local``, ``local:N``, ``tcp://HOST:PORT`` or ``serial``
+        (:mod:`shref.sweep.scheduler`).
+    retries
+        Extra attempts of a task that failed for a reason other than bad input.
+    variant, drjit_threads
+        Mitsuba variant and Dr.Jit threads on the workers (None: the executor's rule).
+    progress
+        Show the live bar (or status lines off a terminal) on stderr.
+    command
+        The command line to record (default ``sys.argv``).
+    summary
+        Write ``summary.html`` and ``summary.md`` at the end (:mod:`shref.sweep.summary`).
+    on_result
+        Called with each result and the executor after it is committed (tests, tools).
+    log
+        Where to print the dashboard line and failures (default stderr).
+
+    Raises
+    ------
+    ShrefInputError
+        No maps, a path that does not exist, bad settings, a folder another sweep holds.
+    KeyboardInterrupt
+        After Ctrl-C, with everything finished so far committed (the run is marked
+        ``interrupted``).
+    """
+    log = sys.stderr if log is None else log
+    if isinstance(settings, RunSettings):
+        settings = [settings]
+    settings = list(dict.fromkeys(settings))
+    if not settings:
+        raise ShrefInputError("no settings (scenes) to sweep")
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise ShrefInputError(f"retries must be a non-negative integer, got {retries!r}")
+    spec = parse_scheduler(scheduler) if isinstance(scheduler, str) else scheduler
+    maps = expand_maps(maps)
+    tasks = plan_tasks(maps, settings)
+    max_attempts = 1 + retries
+    out = Path(output_dir)
+    t_start = time.perf_counter()
+    with folder_lock(out), SweepDatabase(out) as db:
+        known = {key: db.known(key, max_attempts=max_attempts)
+                 for key in {t.settings_key for t in tasks}}
+        tasks = [dataclasses.replace(t, known=tuple(known[t.settings_key].get(t.map, ())))
+                 for t in tasks]
+        tasks.sort(key=lambda t: not t.known)  # likely skips first (stable otherwise)
+        likely_new = sum(1 for t in tasks if not t.known)
+        with open_executor(spec, variant=variant, drjit_threads=drjit_threads,
+                           dashboard_address=dashboard_address) as executor:
+            run_id = db.start_run(command=command or shlex.join(sys.argv),
+                                  scheduler=str(spec), planned=len(tasks),
+                                  dashboard=executor.dashboard, workers=executor.workers)
+            outcome = SweepOutcome(directory=out, database=db.path, run_id=run_id,
+                                   scheduler=executor.description, dashboard=executor.dashboard,
+                                   planned=len(tasks))
+            if progress:
+                print(f"sweep: {len(tasks)} tasks ({len(maps)} maps × {len(settings)} "
+                      f"scene settings) on {executor.description}; database {db.path}",
+                      file=log, flush=True)
+                if executor.dashboard:
+                    print(f"sweep: Dask dashboard {executor.dashboard}", file=log, flush=True)
+            bar = SweepProgress(len(tasks), to_measure=likely_new, workers=executor.workers,
+                                enabled=progress)
+            try:
+                for task in tasks:
+                    executor.submit(task)
+                while executor.pending():
+                    for task, result in executor.wait(timeout=1.0):
+                        if isinstance(result, BaseException):
+                            result = _failure(task, result)
+                        _handle(result, db, executor, outcome, bar, run_id, max_attempts)
+                        if on_result is not None:
+                            on_result(result, executor)
+                    bar.update(running=executor.running())
+            except KeyboardInterrupt:
+                outcome.wall_s = time.perf_counter() - t_start
+                bar.close()
+                db.update_run(run_id, status="interrupted", finished_utc=_utc(),
+                              wall_s=outcome.wall_s, **_counts(outcome))
+                raise
+            finally:
+                bar.close()
+        outcome.wall_s = time.perf_counter() - t_start
+        db.update_run(run_id, status="finished", finished_utc=_utc(), wall_s=outcome.wall_s,
+                      **_counts(outcome))
+    if progress:
+        print(f"sweep: {outcome.computed} measured, {outcome.skipped} already in the "
+              f"database, {outcome.failed} failed, in {format_duration(outcome.wall_s)}",
+              file=log, flush=True)
+        for f in outcome.failures[:20]:
+            print(f"sweep: failed: {f['scene']} <- {f['map']}: {f['error']}", file=log)
+        if len(outcome.failures) > 20:
+            print(f"sweep: ... and {len(outcome.failures) - 20} more failures (see the "
+                  "summary)", file=log)
+    if summary:
+        from .summary import write_summary
+
+        outcome.summary = write_summary(out)
+    return outcome
+
+
+def _utc() -> str:
+    return datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _counts(o: SweepOutcome) -> dict:
+    return {"computed": o.computed, "skipped": o.skipped, "failed": o.failed,
+            "retried": o.retried}
+
+
+def _handle(result: TaskResult, db: SweepDatabase, executor: Executor, outcome: SweepOutcome,
+            bar: SweepProgress, run_id: int, max_attempts: int) -> None:
+    """Commit one result; resubmit a failed attempt that has retries left."""
+    task = result.task
+    if result.status == "skipped" and result.previous == "done":
+        db.make_current(result)
+        outcome.skipped += 1
+        bar.skipped += 1
+    elif result.status == "skipped":  # unchanged content that failed for good before
+        db.make_current(result)
+        outcome.failed += 1
+        bar.failed += 1
+        outcome.failures.append({"map": task.map, "scene": task.scene,
+                                 "error": "failed in an earlier run, content unchanged: "
+                                          + (db.error(result.task_key) or "?")})
+    elif result.status == "done":
+        db.record(result, run_id=run_id, attempts=db.attempts(result.task_key) + 1)
+        outcome.computed += 1
+        bar.done += 1
+    else:
+        attempts = db.attempts(result.task_key) + 1
+        db.record(result, run_id=run_id, attempts=attempts)
+        if result.error_kind != "input" and attempts < max_attempts:
+            outcome.retried += 1
+            bar.retried += 1
+            bar.message(f"sweep: retrying ({attempts}/{max_attempts - 1} failed) "
+                        f"{task.name}: {result.error}")
+            executor.submit(dataclasses.replace(task, attempt=attempts + 1))
+        else:
+            outcome.failed += 1
+            bar.failed += 1
+            outcome.failures.append({"map": task.map, "scene": task.scene,
+                                     "error": result.error})
+    db.update_run(run_id, **_counts(outcome))
+    bar.update()

@@ -1,0 +1,274 @@
+"""Where sweep tasks run: Dask distributed (a local cluster or an existing one), or in-process.
+
+``--scheduler`` values (:func:`parse_scheduler`):
+
+``local``
+    A :class:`distributed.LocalCluster` on this machine: one worker process per CPU
+    (:func:`~shref.sweep.task.cpu_count`), one task at a time each, Dr.Jit with one thread
+    per worker, so that the workers together use every core once and never oversubscribe.
+``local:N``
+    The same with N worker processes; Dr.Jit gets ``cpus // N`` threads each.
+``tcp://HOST:PORT``
+    Connect to a running Dask scheduler (``dask scheduler`` / ``dask worker``, see
+    ``docs/sweep.md``): the same command runs on a cluster. Dr.Jit threads per worker are
+    ``cpus // (Dask threads on that host)`` unless ``--drjit-threads`` says otherwise.
+``serial``
+    No Dask: the tasks run one after another in this process, with Dr.Jit's default
+    threads (the throughput baseline of ``shref bench``, and easy to debug).
+
+Every executor has the same small interface (:class:`Executor`): ``submit`` a
+:class:`~shref.sweep.task.SweepTask`, ``wait`` for finished ones, count ``running``
+ones, ``close``. Dask's own handling of a dead worker is narrowed for local clusters:
+``allowed-failures = 0`` (a task whose worker dies is reported at once, as
+:class:`distributed.KilledWorker`, and the sweep's bounded retries decide: every attempt
+is then counted in the database) and ``worker-saturation = 1.0`` (a worker holds only the
+task it runs, so a dying worker takes no queued task with it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import time
+from collections import Counter
+
+from ..errors import ShrefInputError
+from .task import SweepTask, TaskResult, cpu_count, run_task
+
+__all__ = ["SchedulerSpec", "parse_scheduler", "Executor", "SerialExecutor", "DaskExecutor",
+           "open_executor"]
+
+_TCP = re.compile(r"^(tcp|tls|ucx|inproc)://[^\s/]+(:\d+)?/?$")
+
+
+@dataclasses.dataclass(frozen=True)
+class SchedulerSpec:
+    """A parsed ``--scheduler``: ``kind`` ``serial``, ``local`` or ``address``."""
+
+    kind: str
+    workers: int | None = None
+    address: str | None = None
+
+    def __str__(self) -> str:
+        if self.kind == "local":
+            return "local" if self.workers is None else f"local:{self.workers}"
+        return self.address if self.kind == "address" else self.kind
+
+
+def parse_scheduler(text: str) -> SchedulerSpec:
+    """``serial``, ``local``, ``local:N`` or ``tcp://HOST:PORT`` (module docstring)."""
+    text = str(text).strip()
+    if text == "serial":
+        return SchedulerSpec("serial")
+    if text == "local":
+        return SchedulerSpec("local")
+    m = re.fullmatch(r"local:(\d+)", text)
+    if m:
+        n = int(m.group(1))
+        if not 1 <= n <= 4096:
+            raise ShrefInputError(f"--scheduler local:N needs 1 <= N <= 4096, got {n}")
+        return SchedulerSpec("local", workers=n)
+    if _TCP.match(text):
+        return SchedulerSpec("address", address=text.rstrip("/"))
+    raise ShrefInputError(f"--scheduler must be local, local:N, tcp://HOST:PORT or serial, "
+                          f"got {text!r}")
+
+
+class Executor:
+    """Runs tasks somewhere; results come back through :meth:`wait`."""
+
+    description = ""
+    dashboard: str | None = None
+    workers = 1
+
+    def submit(self, task: SweepTask) -> object:
+        """Queue ``task``; returns a handle that :meth:`wait` gives back with its result."""
+        raise NotImplementedError
+
+    def wait(self, timeout: float) -> list[tuple[object, TaskResult | BaseException]]:
+        """Finished tasks ``(handle, result)``, waiting up to ``timeout`` s for the first;
+        the result is an exception when the task could not run at all (a dead worker)."""
+        raise NotImplementedError
+
+    def running(self) -> int:
+        """Tasks being computed now."""
+        raise NotImplementedError
+
+    def pending(self) -> int:
+        """Tasks submitted and not yet returned by :meth:`wait`."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Stop everything (cancel what is queued)."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class SerialExecutor(Executor):
+    """Tasks run in this process, one per :meth:`wait` call, in submission order."""
+
+    description = "serial (this process)"
+
+    def __init__(self, *, variant: str | None = None, drjit_threads: int | None = None):
+        self._queue: list[SweepTask] = []
+        self._variant = variant
+        self._threads = drjit_threads
+        self._busy = False
+
+    def submit(self, task: SweepTask) -> object:
+        self._queue.append(task)
+        return task
+
+    def wait(self, timeout: float) -> list[tuple[object, TaskResult | BaseException]]:
+        if not self._queue:
+            return []
+        task = self._queue.pop(0)
+        self._busy = True
+        try:
+            return [(task, run_task(task, variant=self._variant, drjit_threads=self._threads))]
+        finally:
+            self._busy = False
+
+    def running(self) -> int:
+        return int(self._busy)
+
+    def pending(self) -> int:
+        return len(self._queue) + int(self._busy)
+
+
+class DaskExecutor(Executor):
+    """Tasks run on Dask distributed (module docstring).
+
+    Parameters
+    ----------
+    spec
+        ``local`` / ``local:N`` (a :class:`distributed.LocalCluster` is started and closed
+        with this executor) or an address (an existing scheduler; only this client's
+        tasks are cancelled on close).
+    variant, drjit_threads
+        Passed to :func:`~shref.sweep.task.run_task` on the workers.
+    dashboard_address
+        Where a local cluster serves its dashboard (``":8787"``, ``":0"`` for any free
+        port, None for none).
+    """
+
+    def __init__(self, spec: SchedulerSpec, *, variant: str | None = None,
+                 drjit_threads: int | None = None, dashboard_address: str | None = ":8787"):
+        import dask
+        from distributed import Client, LocalCluster
+
+        self._cluster = None
+        self._futures: dict = {}
+        self._variant = variant
+        self._threads = drjit_threads
+        self._processing_checked = 0.0
+        self._running = 0
+        try:
+            if spec.kind == "local":
+                n = spec.workers or cpu_count()
+                if drjit_threads is None:
+                    self._threads = max(1, cpu_count() // n)
+                with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                                      "distributed.scheduler.worker-saturation": 1.0}):
+                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
+                                                 processes=True,
+                                                 dashboard_address=dashboard_address)
+                self.client = Client(self._cluster)
+                self.description = f"local Dask cluster, {n} worker processes"
+            else:
+                self.client = Client(spec.address, timeout="30s")
+                self.description = f"Dask scheduler {spec.address}"
+        except OSError as exc:
+            self.close()
+            raise ShrefInputError(f"cannot reach the Dask scheduler {spec}: {exc}") from None
+        info = self.client.scheduler_info()
+        workers = info.get("workers", {})
+        self.workers = sum(w.get("nthreads", 1) for w in workers.values()) or 1
+        hosts: Counter = Counter()
+        for w in workers.values():
+            hosts[w.get("host", "")] += w.get("nthreads", 1)
+        self._threads_by_host = dict(hosts)
+        self.dashboard = self._dashboard_link()
+
+    def _dashboard_link(self) -> str | None:
+        try:
+            import bokeh  # noqa: F401  (the dashboard needs it)
+        except ImportError:
+            return None
+        try:
+            return self.client.dashboard_link
+        except (KeyError, AttributeError):
+            return None
+
+    def submit(self, task: SweepTask) -> object:
+        import uuid
+
+        future = self.client.submit(run_task, task, variant=self._variant,
+                                    drjit_threads=self._threads,
+                                    threads_by_host=self._threads_by_host, pure=False,
+                                    key=f"shref-sweep-{uuid.uuid4().hex}")
+        self._futures[future] = task
+        return task
+
+    def wait(self, timeout: float) -> list[tuple[object, TaskResult | BaseException]]:
+        from distributed import wait
+
+        if not self._futures:
+            return []
+        try:
+            done, _ = wait(list(self._futures), timeout=timeout, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            return []
+        out = []
+        for future in done:
+            task = self._futures.pop(future)
+            try:
+                out.append((task, future.result()))
+            except Exception as exc:  # noqa: BLE001  (a dead worker, a cancelled task)
+                out.append((task, exc))
+            future.release()
+        return out
+
+    def running(self) -> int:
+        now = time.monotonic()
+        if now - self._processing_checked > 1.0:  # one scheduler round trip a second
+            self._processing_checked = now
+            ours = {f.key for f in self._futures}
+            try:
+                processing = self.client.processing()
+            except Exception:  # noqa: BLE001  (the count is cosmetic; never fail the sweep)
+                return self._running
+            self._running = sum(1 for keys in processing.values() for k in keys if k in ours)
+        return self._running
+
+    def pending(self) -> int:
+        return len(self._futures)
+
+    def close(self) -> None:
+        futures = list(getattr(self, "_futures", {}))
+        client = getattr(self, "client", None)
+        if client is not None:
+            try:
+                if futures:
+                    client.cancel(futures, force=True)
+            finally:
+                client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+
+def open_executor(spec: SchedulerSpec | str, *, variant: str | None = None,
+                  drjit_threads: int | None = None,
+                  dashboard_address: str | None = ":8787") -> Executor:
+    """The executor of ``spec`` (a :class:`SchedulerSpec` or its text)."""
+    if isinstance(spec, str):
+        spec = parse_scheduler(spec)
+    if spec.kind == "serial":
+        return SerialExecutor(variant=variant, drjit_threads=drjit_threads)
+    return DaskExecutor(spec, variant=variant, drjit_threads=drjit_threads,
+                        dashboard_address=dashboard_address)

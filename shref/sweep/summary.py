@@ -1,0 +1,229 @@
+"""The library summary of a sweep database: per map the recommendation, across maps the plots.
+
+:func:`library_summary` reads the current tasks of a database and, for every group of
+tasks sharing one settings key (one scene at one spp, resolution, order range, ...),
+
+* per map: the recommendation of :func:`shref.measure.recommend_cheapest` over *every*
+  prediction the task measured (SH orders, windows, lighting models, occlusion
+  treatments): the fewest floats per probe whose judged metric provably meets the
+  tolerance, with its status (``met``, ``not_met``, ``needs_more_samples``), its value,
+  the value of classic SH order 2, and the noise floor. The metric, tolerance and
+  reference are each task's own settings unless given here (a summary can ask "what
+  about 2 %?" without measuring again: every metric is stored);
+* maps sorted **worst first**: ``not_met``, then ``needs_more_samples``, then ``met``;
+  within a status by the floats the recommendation needs (most first), then by the best
+  judged value any prediction reaches (highest first);
+* per prediction (model, order, window, treatment): the judged metric of every map, for
+  the plots (:mod:`shref.sweep.summary_plots`): the share of the library each prediction
+  handles, and the distribution of its error across the library;
+* failed tasks with their errors.
+
+:func:`write_summary` writes ``summary.html`` (self-contained: inline CSS, plots as
+base64 PNG), ``summary.md`` (plots as PNG files in ``summary_files/``) and
+``summary.json`` into the sweep folder, atomically; ``shref sweep --summary DIR`` runs it
+at any time, also while a sweep is writing the database.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from os import PathLike
+from pathlib import Path
+
+from ..measure.names import JUDGED_BY, METRICS, metric_value
+from ..measure.recommend import recommend_cheapest
+from .database import SweepDatabase
+from .maps import display_names
+
+__all__ = ["library_summary", "LibrarySummary", "SettingsGroup", "MapVerdict", "write_summary",
+           "SUMMARY_FORMAT"]
+
+SUMMARY_FORMAT = "shref.sweep-summary/1"
+_STATUS_RANK = {"not_met": 0, "needs_more_samples": 1, "met": 2}
+
+
+@dataclasses.dataclass
+class MapVerdict:
+    """The recommendation for one map under one settings group."""
+
+    map: str
+    name: str
+    map_hash: str
+    status: str
+    choice: str | None
+    label: str | None
+    model: str | None
+    order: int | None
+    treatment: str | None
+    floats: int | None
+    value: float | None
+    value_sh2: float | None
+    best_value: float
+    noise_floor: float
+
+    def sort_key(self) -> tuple:
+        return (_STATUS_RANK[self.status], -(self.floats or 0), -self.best_value, self.name)
+
+
+@dataclasses.dataclass
+class SettingsGroup:
+    """Tasks of one settings key: their verdicts and every prediction's values."""
+
+    settings_key: str
+    scene: str
+    settings: dict
+    metric: str
+    tolerance: float
+    reference: str
+    judged_by: str
+    verdicts: list[MapVerdict]
+    #: prediction key -> facts (label, model, family, order, window, treatment, floats)
+    predictions: dict[str, dict]
+    #: prediction key -> {map: judged value}
+    values: dict[str, dict[str, float]]
+    failures: list[dict]
+
+    @property
+    def title(self) -> str:
+        s = self.settings
+        res = s.get("resolution")
+        res = "film" if res is None else f"{res[0]}×{res[1]}"
+        return (f"{self.scene} · {s.get('spp')} spp × 2 seeds · {res} · orders "
+                f"{min(s['orders'])}–{max(s['orders'])}"
+                + (f" · window {s['window']}" if s.get("window") else ""))
+
+    def handled(self) -> dict[str, float]:
+        """prediction key -> share of the group's maps whose judged value meets the tolerance."""
+        n = len(self.verdicts)
+        return {k: sum(1 for v in vals.values() if v <= self.tolerance) / n if n else 0.0
+                for k, vals in self.values.items()}
+
+
+@dataclasses.dataclass
+class LibrarySummary:
+    """Everything the summary shows (module docstring)."""
+
+    database: Path
+    groups: list[SettingsGroup]
+    failures: list[dict]
+    runs: list[dict]
+    tasks_done: int
+    tasks_failed: int
+
+    def to_json(self) -> dict:
+        """``summary.json``: per group the verdicts, shares handled and failures."""
+        return {
+            "format": SUMMARY_FORMAT, "database": str(self.database),
+            "tasks": {"done": self.tasks_done, "failed": self.tasks_failed},
+            "groups": [{
+                "settings_key": g.settings_key, "scene": g.scene, "settings": g.settings,
+                "metric": g.metric, "judged_by": g.judged_by, "tolerance": g.tolerance,
+                "reference": g.reference, "maps": [dataclasses.asdict(v) for v in g.verdicts],
+                "share_handled": g.handled(), "predictions": g.predictions,
+                "failures": g.failures} for g in self.groups],
+            "failures": self.failures,
+        }
+
+
+def library_summary(location: str | PathLike, *, metric: str | None = None,
+                    tolerance: float | None = None,
+                    reference: str | None = None) -> LibrarySummary:
+    """Read a sweep database (folder or file) and decide per map (module docstring)."""
+    if metric is not None:
+        METRICS.validate(metric)
+    if tolerance is not None and not tolerance > 0:
+        raise ValueError(f"tolerance must be positive, got {tolerance}")
+    with SweepDatabase(location, readonly=True) as db:
+        tasks = db.tasks()
+        runs = db.runs()
+        names = display_names(t["map"] for t in tasks)
+        by_key: dict[str, list[dict]] = {}
+        for t in tasks:
+            by_key.setdefault(t["settings_key"], []).append(t)
+        groups = [_group(db, key, ts, names, metric, tolerance, reference)
+                  for key, ts in by_key.items()]
+    failures = [f for g in groups for f in g.failures]
+    groups.sort(key=lambda g: (g.scene, g.title))
+    return LibrarySummary(database=Path(db.path), groups=groups, failures=failures, runs=runs,
+                          tasks_done=sum(t["status"] == "done" for t in tasks),
+                          tasks_failed=sum(t["status"] == "failed" for t in tasks))
+
+
+def _group(db: SweepDatabase, key: str, tasks: list[dict], names: dict, metric, tolerance,
+           reference) -> SettingsGroup:
+    settings = json.loads(tasks[0]["settings_json"])
+    settings.pop("envmap", None)
+    metric = metric or settings["metric"]
+    tolerance = float(tolerance or settings["tolerance"])
+    reference = reference or settings["reference"]
+    judged = JUDGED_BY.get(metric, metric)
+    verdicts, failures = [], []
+    predictions: dict[str, dict] = {}
+    values: dict[str, dict[str, float]] = {}
+    for t in tasks:
+        if t["status"] != "done":
+            failures.append({"map": t["map"], "name": names[t["map"]], "scene": t["scene"],
+                             "error": t["error"], "attempts": t["attempts"]})
+            continue
+        floor = db.floors(t["task_key"]).get(reference)
+        rows = list(db.results(where="task_key = ? AND reference = ?",
+                               args=(t["task_key"], reference)))
+        if floor is None or not rows:
+            failures.append({"map": t["map"], "name": names[t["map"]], "scene": t["scene"],
+                             "error": f"no rows against reference {reference!r}",
+                             "attempts": t["attempts"]})
+            continue
+        candidates = []
+        for r in rows:
+            metrics = json.loads(r["metrics_json"])
+            candidates.append((r["prediction"], r["floats"], r["order"], metrics))
+            predictions.setdefault(r["prediction"], {
+                c: r[c] for c in ("label", "model", "family", "order", "window", "treatment",
+                                  "floats")})
+            values.setdefault(r["prediction"], {})[t["map"]] = metric_value(judged, metrics)
+        rec = recommend_cheapest(candidates, floor["floor_metrics"], metric=metric,
+                                 tolerance=tolerance, envmap=t["map"], scene=t["scene"],
+                                 reference=reference)
+        chosen = predictions.get(rec.choice, {}) if rec.choice else {}
+        best = min(metric_value(judged, c[3]) for c in candidates)
+        verdicts.append(MapVerdict(
+            map=t["map"], name=names[t["map"]], map_hash=t["map_hash"], status=rec.status,
+            choice=rec.choice, label=chosen.get("label"), model=chosen.get("model"),
+            order=chosen.get("order"), treatment=chosen.get("treatment"), floats=rec.floats,
+            value=rec.value_at_order, value_sh2=rec.value_at_order_2, best_value=best,
+            noise_floor=rec.noise_floor))
+    verdicts.sort(key=MapVerdict.sort_key)
+    order = sorted(predictions, key=lambda k: (predictions[k]["family"] or "",
+                                               predictions[k]["floats"] or 0, k))
+    return SettingsGroup(settings_key=key, scene=tasks[0]["scene"], settings=settings,
+                         metric=metric, tolerance=tolerance, reference=reference,
+                         judged_by=judged, verdicts=verdicts,
+                         predictions={k: predictions[k] for k in order},
+                         values={k: values[k] for k in order}, failures=failures)
+
+
+def write_summary(location: str | PathLike, *, metric: str | None = None,
+                  tolerance: float | None = None, reference: str | None = None) -> dict:
+    """Write ``summary.html``, ``summary.md``, ``summary.json`` (+ ``summary_files/``) into
+    the sweep folder; returns their paths by name."""
+    from .._atomic import atomic_write_bytes, atomic_write_text
+    from .summary_plots import group_plots
+    from .summary_render import render_html, render_markdown
+
+    summary = library_summary(location, metric=metric, tolerance=tolerance,
+                              reference=reference)
+    folder = summary.database.parent
+    plots = {g.settings_key: group_plots(g) for g in summary.groups}
+    files = {}
+    for key, pngs in plots.items():
+        for name, png in pngs.items():
+            path = folder / "summary_files" / f"{key[:12]}-{name}.png"
+            atomic_write_bytes(path, png)
+            files[(key, name)] = path.relative_to(folder).as_posix()
+    out = {"html": folder / "summary.html", "markdown": folder / "summary.md",
+           "json": folder / "summary.json"}
+    atomic_write_text(out["html"], render_html(summary, plots))
+    atomic_write_text(out["markdown"], render_markdown(summary, files))
+    atomic_write_text(out["json"], json.dumps(summary.to_json(), indent=1) + "\n")
+    return out

@@ -1,0 +1,149 @@
+"""``summary.md`` and ``summary.html`` of a :class:`~shref.sweep.summary.LibrarySummary`.
+
+Both hold the same tables: the runs, per settings group the share of the library each
+prediction handles (with the median, 95th percentile and worst map of its judged value),
+the maps worst first with their recommendation, and the failed tasks. The HTML embeds its
+plots (base64 PNG, inline CSS, no scripts); the Markdown links the PNG files written
+beside it.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+
+import numpy as np
+
+__all__ = ["render_markdown", "render_html", "prediction_table", "map_table", "run_lines"]
+
+_QUANTITY = ("All values compare E/π (the radiance of a white Lambertian surface, linear "
+             "Rec.709, Mitsuba world frame, +Y up) with shref's two-seed Mitsuba reference; "
+             "metrics are lower-is-better (definitions: shref.measure.metrics).")
+
+
+def _g(v, digits: int = 4) -> str:
+    return "—" if v is None else f"{v:.{digits}g}"
+
+
+def run_lines(summary) -> list[str]:
+    """One line per run, newest first (at most 10)."""
+    out = []
+    for r in reversed(summary.runs[-10:]):
+        out.append(f"run {r['run_id']}: {r['started_utc']} on {r['scheduler']}, status "
+                   f"{r['status']}: {r['computed']} measured, {r['skipped']} skipped, "
+                   f"{r['failed']} failed of {r['planned']}"
+                   + (f", {r['wall_s']:.0f} s" if r["wall_s"] is not None else ""))
+    return out
+
+
+def prediction_table(group) -> tuple[list[str], list[list[str]]]:
+    """Header and rows: per prediction, the share of maps handled and its spread."""
+    header = ["prediction", "floats", "maps meeting", "share", f"median {group.judged_by}",
+              "95th pct.", "worst map (value)"]
+    share = group.handled()
+    rows = []
+    n = len(group.verdicts)
+    names = {v.map: v.name for v in group.verdicts}
+    for key, facts in group.predictions.items():
+        vals = group.values[key]
+        arr = np.fromiter(vals.values(), float)
+        worst = max(vals, key=vals.get)
+        rows.append([facts["label"] or key, str(facts["floats"]),
+                     f"{round(share[key] * n)} / {n}", f"{100 * share[key]:.0f} %",
+                     _g(float(np.median(arr))), _g(float(np.percentile(arr, 95))),
+                     f"{names.get(worst, worst)} ({_g(vals[worst])})"])
+    return header, rows
+
+
+def map_table(group) -> tuple[list[str], list[list[str]]]:
+    """Header and rows: the maps, worst first, with their recommendation."""
+    header = ["map", "status", "recommended", "floats", f"{group.metric} at it",
+              f"{group.metric} at SH order 2", f"best {group.judged_by} of any", "noise floor"]
+    rows = [[v.name, v.status, v.label or "—", _g(v.floats), _g(v.value), _g(v.value_sh2),
+             _g(v.best_value), _g(v.noise_floor)] for v in group.verdicts]
+    return header, rows
+
+
+def _decision(group) -> str:
+    return (f"Recommendation: the fewest floats per probe whose {group.judged_by} is <= "
+            f"{group.tolerance:g} against the {group.reference} reference "
+            "(shref.measure.recommend_cheapest over every prediction measured).")
+
+
+def _md_table(header, rows) -> list[str]:
+    def cell(text):
+        return str(text).replace("|", "\\|")
+
+    return ["| " + " | ".join(map(cell, header)) + " |",
+            "|" + "---|" * len(header)] + ["| " + " | ".join(map(cell, r)) + " |" for r in rows]
+
+
+def render_markdown(summary, files: dict) -> str:
+    """The text of ``summary.md``; ``files`` maps (settings key, plot name) to a PNG path."""
+    lines = ["# shref sweep summary", "",
+             f"Database `{summary.database}`: {summary.tasks_done} tasks measured, "
+             f"{summary.tasks_failed} failed.", "", _QUANTITY, ""]
+    lines += [f"- {t}" for t in run_lines(summary)] + [""]
+    for g in summary.groups:
+        lines += [f"## {g.title}", "", _decision(g), ""]
+        if g.verdicts:
+            lines += ["### Share of the library each prediction handles", ""]
+            lines += _md_table(*prediction_table(g)) + [""]
+            for name in ("handled", "distribution"):
+                if (g.settings_key, name) in files:
+                    lines += [f"![{name}]({files[(g.settings_key, name)]})", ""]
+            lines += ["### Maps, worst first", ""] + _md_table(*map_table(g)) + [""]
+        if g.failures:
+            lines += ["### Failed tasks", ""]
+            lines += _md_table(["map", "attempts", "error"],
+                               [[f["name"], str(f["attempts"]), f["error"]]
+                                for f in g.failures]) + [""]
+    return "\n".join(lines)
+
+
+_CSS = """
+body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1300px;color:#222}
+h1{font-size:1.4em}h2{font-size:1.15em;margin-top:1.8em}h3{font-size:1em}
+table{border-collapse:collapse;font-size:.82em}td,th{border:1px solid #bbb;padding:3px 7px}
+th{background:#eee}td{text-align:right}td:first-child{text-align:left}
+tr.not_met td{background:#fbe3e3}tr.needs_more_samples td{background:#fdf3d8}
+tr.failed td{background:#fbe3e3}img{max-width:100%}.note{color:#555;font-size:.85em}
+"""
+
+
+def _html_table(header, rows, classes=None) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = []
+    for i, r in enumerate(rows):
+        cls = f' class="{classes[i]}"' if classes else ""
+        body.append(f"<tr{cls}>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r)
+                    + "</tr>")
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def render_html(summary, plots: dict) -> str:
+    """The text of ``summary.html``; ``plots`` maps settings key -> {name: PNG bytes}."""
+    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>shref sweep summary"
+             f"</title><style>{_CSS}</style></head><body><h1>shref sweep summary</h1>",
+             f"<p>Database <code>{html.escape(str(summary.database))}</code>: "
+             f"{summary.tasks_done} tasks measured, {summary.tasks_failed} failed.</p>",
+             f"<p class='note'>{html.escape(_QUANTITY)}</p><ul>"]
+    parts += [f"<li>{html.escape(t)}</li>" for t in run_lines(summary)] + ["</ul>"]
+    for g in summary.groups:
+        parts += [f"<h2>{html.escape(g.title)}</h2>", f"<p>{html.escape(_decision(g))}</p>"]
+        if g.verdicts:
+            parts += ["<h3>Share of the library each prediction handles</h3>",
+                      _html_table(*prediction_table(g))]
+            for name, png in plots.get(g.settings_key, {}).items():
+                data = base64.b64encode(png).decode("ascii")
+                parts.append(f"<p><img src='data:image/png;base64,{data}' alt='{name}'></p>")
+            header, rows = map_table(g)
+            parts += ["<h3>Maps, worst first</h3>",
+                      _html_table(header, rows, [v.status for v in g.verdicts])]
+        if g.failures:
+            parts += ["<h3>Failed tasks</h3>",
+                      _html_table(["map", "attempts", "error"],
+                                  [[f["name"], f["attempts"], f["error"]] for f in g.failures],
+                                  ["failed"] * len(g.failures))]
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
