@@ -10,6 +10,15 @@ A check passes when ``value <= threshold`` and, with a baseline, also
 ``value <= baseline value + baseline_margin``. Baselines are a previous gate run's results
 JSON (``shref gate ... --json results.json``) matched by check name, or a report's
 ``metrics.json`` matched by order, reference and metric.
+
+A library check (``sweep = "DIR"``, or ``envmap`` naming a folder; see
+:mod:`shref.decide.gate_file`) is judged map by map (:func:`judge_library`): a map
+offends when its value exceeds the threshold (or its baseline value from a previous
+results JSON plus ``baseline_margin``), or when it has no value (its sweep task failed,
+the prediction was not measured, the map could not be read); the check passes when no
+map offends, or, with ``max_fraction``, when at most that share of the maps does. Its
+``value`` is the worst map's value; ``details`` lists every map's value and the
+offending maps, worst first, and the message names them.
 """
 
 from __future__ import annotations
@@ -32,7 +41,8 @@ from .gate_file import GateCheck, read_gate_file
 if TYPE_CHECKING:
     from ..sh.coefficients import SHCoefficients
 
-__all__ = ["CheckResult", "GateOutcome", "run", "measure_check", "RESULTS_FORMAT"]
+__all__ = ["CheckResult", "GateOutcome", "run", "measure_check", "RESULTS_FORMAT",
+           "judge_library", "library_values_of"]
 
 RESULTS_FORMAT = "shref.gate-results/1"
 
@@ -159,6 +169,90 @@ def measure_check(check: GateCheck, *, progress: bool = False) -> tuple[float, d
     return metric_value(check.metric, metrics), metrics
 
 
+def library_values_of(check: GateCheck, *, progress: bool = False):
+    """Per map the value of a library check: read from its sweep database, or measured for
+    every map of its folder (:class:`~shref.sweep.library.LibraryValues`)."""
+    from ..sweep.library import LibraryValues, library_values
+    from ..sweep.maps import display_names, expand_maps
+
+    if check.library == "sweep":
+        return library_values(
+            check.sweep, scene=check.scene, metric=check.metric, reference=check.reference,
+            model=check.model, order=check.order, window=check.window,
+            treatment=check.treatment, prediction=check.prediction,
+            spp=check.spp if "spp" in check.given else None,
+            resolution=check.resolution if "resolution" in check.given else None)
+    from tqdm import tqdm
+
+    maps = expand_maps([check.envmap])
+    values, missing = {}, {}
+    for spec in tqdm(maps, desc=check.name, unit="map", disable=not progress, leave=False):
+        try:
+            values[spec] = measure_check(dataclasses.replace(check, envmap=spec, library=None))[0]
+        except ShrefInputError as exc:
+            missing[spec] = exc.problem
+    settings = check_settings(dataclasses.replace(check, envmap=maps[0])).to_json()
+    settings.pop("envmap")
+    return LibraryValues(values=values, missing=missing, names=display_names(maps),
+                         settings_key="", settings=settings)
+
+
+def _baseline_per_map(baseline: dict, check: GateCheck) -> dict[str, float]:
+    if baseline["format"] != RESULTS_FORMAT:
+        raise ShrefInputError(f"the baseline of library check {check.name!r} must be a gate "
+                              f"results JSON ({RESULTS_FORMAT}) with per-map values",
+                              baseline["_path"])
+    for entry in baseline.get("checks", []):
+        per_map = (entry.get("details") or {}).get("per_map")
+        if entry.get("name") == check.name and isinstance(per_map, dict):
+            return {str(k): float(v) for k, v in per_map.items() if v is not None}
+    raise ShrefInputError(f"baseline has no per-map values for library check {check.name!r}",
+                          baseline["_path"])
+
+
+def judge_library(check: GateCheck, *, baseline: dict | None = None, progress: bool = False,
+                  values=None) -> CheckResult:
+    """Judge a library check map by map (module docstring). ``values`` (a
+    :class:`~shref.sweep.library.LibraryValues`) replaces :func:`library_values_of`."""
+    t0 = time.perf_counter()
+    lv = values if values is not None else library_values_of(check, progress=progress)
+    if lv.maps == 0:
+        raise ShrefInputError(f"library check {check.name!r} found no maps")
+    base = None
+    if baseline is not None and check.baseline_margin is not None:
+        base = _baseline_per_map(baseline, check)
+    offending = []
+    for m, v in lv.values.items():
+        reasons = []
+        if v > check.threshold:
+            reasons.append(f"{v:.4g} > {check.threshold:.4g}")
+        if base is not None and m in base and v > base[m] + check.baseline_margin:
+            reasons.append(f"{v:.4g} > baseline {base[m]:.4g} + {check.baseline_margin:.3g}")
+        if reasons:
+            offending.append({"map": m, "name": lv.names.get(m, m), "value": v,
+                              "reason": "; ".join(reasons)})
+    for m, why in lv.missing.items():
+        offending.append({"map": m, "name": lv.names.get(m, m), "value": None, "reason": why})
+    offending.sort(key=lambda o: (o["value"] is not None, -(o["value"] or 0.0), o["name"]))
+    n = lv.maps
+    fraction = len(offending) / n
+    allowed = 0.0 if check.max_fraction is None else check.max_fraction
+    passed = not offending if check.max_fraction is None else fraction <= allowed
+    worst = max(lv.values.values()) if len(lv.values) == n else float("inf")
+    message = (f"{check.metric} <= {check.threshold:.4g} on {n - len(offending)} of {n} maps"
+               f"; {len(offending)} offending ({100 * fraction:.3g} % "
+               f"{'<=' if passed else '>'} allowed {100 * allowed:.3g} %)")
+    if offending:
+        named = ", ".join(f"{o['name']} ({o['reason']})" for o in offending[:10])
+        message += ": " + named + (f" and {len(offending) - 10} more" if len(offending) > 10
+                                   else "")
+    details = {"library": check.library, "maps": n, "offending": offending,
+               "fraction_offending": fraction, "max_fraction": check.max_fraction,
+               "per_map": {m: lv.values.get(m) for m in [*lv.values, *lv.missing]},
+               "settings_key": lv.settings_key}
+    return CheckResult(check, worst, passed, message, None, time.perf_counter() - t0, details)
+
+
 def run(gate_file: str | PathLike, *, baseline: str | PathLike | None = None,
         junit: str | PathLike | None = None, results_json: str | PathLike | None = None,
         progress: bool = True, measure=measure_check) -> GateOutcome:
@@ -183,6 +277,9 @@ def run(gate_file: str | PathLike, *, baseline: str | PathLike | None = None,
     from tqdm import tqdm
 
     for check in tqdm(checks, desc="gate", unit="check", disable=not progress, leave=False):
+        if check.is_library:
+            results.append(judge_library(check, baseline=base, progress=progress))
+            continue
         t = time.perf_counter()
         value, metrics = measure(check)
         ok = value <= check.threshold

@@ -19,6 +19,30 @@ Format (all keys of a ``[[check]]`` may also be set once in ``[defaults]``)::
     convention = "threejs"        # the convention of `coefficients` (default "shref")
     baseline_margin = 0.001   # optional: also fail when value > baseline value + margin
 
+Library checks judge every map of a library at once and fail when any map (or more than
+``max_fraction`` of them) exceeds the threshold, naming the offending maps:
+
+    [[check]]
+    name = "library, SH order 2"
+    sweep = "nightly/"        # a sweep folder (or its sweep.sqlite): values from the database
+    scene = "occlusion"
+    order = 2                 # or prediction = "sh:2+hann" (any prediction key)
+    model = "sh"              # optional selectors of the prediction (sweep checks only)
+    treatment = "none"
+    metric = "rel_rmse"
+    threshold = 0.05
+    max_fraction = 0.02       # optional: fail only when more than 2 % of the maps exceed
+
+    [[check]]
+    name = "folder, SH order 2"
+    envmap = "maps/"          # a folder of maps: each is measured (render cache applies)
+    order = 2
+    metric = "p99_rel"
+    threshold = 0.2
+
+A map whose sweep task failed, or that lacks the prediction, counts as offending. With a
+baseline (a previous ``--json``), ``baseline_margin`` applies map by map.
+
 Relative paths are resolved against the gate file's directory.
 """
 
@@ -57,8 +81,15 @@ CHECK_KEYS: dict[str, tuple[tuple[type, ...], str]] = {
     "baseline_margin": ((int, float), "allowed increase over the baseline"),
     "spp": ((int,), "reference samples per pixel"),
     "resolution": ((str,), "WxH"),
+    "sweep": ((str,), "sweep folder or database to read a library's values from"),
+    "max_fraction": ((int, float), "largest share of a library's maps allowed to exceed"),
+    "model": ((str,), "model of the prediction (sweep checks)"),
+    "treatment": ((str,), "occlusion treatment of the prediction (sweep checks)"),
+    "prediction": ((str,), "prediction key, instead of model/order/window (sweep checks)"),
 }
-_REQUIRED = ("envmap", "order", "metric", "threshold")
+_REQUIRED = ("metric", "threshold")
+#: keys only a check over a sweep database may set
+_SWEEP_ONLY = ("model", "treatment", "prediction")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,7 +99,7 @@ class GateCheck:
     name: str
     scene: str
     envmap: str
-    order: int
+    order: int | None
     metric: str
     threshold: float
     reference: str = "unshadowed"
@@ -79,6 +110,22 @@ class GateCheck:
     spp: int = 64
     resolution: tuple[int, int] = (96, 96)
     line: int = 0
+    sweep: str | None = None
+    max_fraction: float | None = None
+    model: str = "sh"
+    treatment: str = "none"
+    prediction: str | None = None
+    #: ``"sweep"`` (values from a sweep database), ``"folder"`` (every map of a folder
+    #: measured) or None (one map)
+    library: str | None = None
+    #: the keys the file sets for this check (its own and [defaults]): a sweep check
+    #: selects settings by spp and resolution only when they are given
+    given: frozenset = frozenset()
+
+    @property
+    def is_library(self) -> bool:
+        """Whether the check judges a library (every map of a sweep or folder)."""
+        return self.library is not None
 
 
 def _key_lines(text: str) -> tuple[dict[tuple[int, str], int], list[int], dict[str, int]]:
@@ -155,10 +202,16 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             _check_value(key, value, where(index, key), p)
         merged = {**defaults, **raw}
         missing = [k for k in _REQUIRED if k not in merged]
+        if "envmap" not in merged and "sweep" not in merged:
+            missing.insert(0, "envmap")
+        if "order" not in merged and "prediction" not in merged:
+            missing.insert(1 if "envmap" in missing else 0, "order")
         if missing:
             raise ShrefInputError(f"{where(index, None)}: missing key(s) {missing}", p)
+        _check_library_keys(merged, lambda key, i=index: where(i, key), p)
         name = merged.get("name") or (
-            f"check {index + 1}: {merged['envmap']} order {merged['order']}")
+            f"check {index + 1}: {merged.get('envmap') or merged['sweep']} "
+            f"{merged['order'] if 'order' in merged else merged['prediction']}")
         if name in names:
             raise ShrefInputError(f"{where(index, 'name')}: duplicate check name {name!r}", p)
         names.add(name)
@@ -171,11 +224,27 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             return str((base / value).resolve()) if not Path(value).is_absolute() else value
 
         resolution = merged.get("resolution")
+        envmap = resolve(merged.get("envmap"))
+        sweep = merged.get("sweep")
+        if sweep is not None and not Path(sweep).is_absolute():
+            sweep = str((p.parent / sweep).resolve())
+        if envmap is not None and not envmap.startswith("builtin:") \
+                and not Path(envmap).is_absolute() and (p.parent / envmap).is_dir():
+            envmap = str((p.parent / envmap).resolve())
+        library = "sweep" if sweep is not None else \
+            "folder" if envmap is not None and not envmap.startswith("builtin:") \
+            and Path(envmap).is_dir() else None
+        if library is None and merged.get("max_fraction") is not None:
+            raise ShrefInputError(f"{where(index, 'max_fraction')}: only a library check (a "
+                                  "sweep, or envmap naming a folder) has a fraction of maps", p)
+        if library == "folder" and merged.get("coefficients") is not None:
+            raise ShrefInputError(f"{where(index, 'coefficients')}: a folder of maps has no "
+                                  "single bake to check; drop coefficients or name one map", p)
         out.append(GateCheck(
             name=name,
             scene=resolve(merged.get("scene", "sphere")),
-            envmap=resolve(merged["envmap"]),
-            order=merged["order"],
+            envmap=envmap or "",
+            order=merged.get("order"),
             metric=merged["metric"],
             threshold=float(merged["threshold"]),
             reference=merged.get("reference", "unshadowed"),
@@ -188,8 +257,38 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             resolution=(96, 96) if resolution is None
             else _parse_resolution(resolution, where(index, "resolution"), p),
             line=headers[index] if index < len(headers) else 0,
+            sweep=sweep,
+            max_fraction=None if merged.get("max_fraction") is None
+            else float(merged["max_fraction"]),
+            model=merged.get("model", "sh"),
+            treatment=merged.get("treatment", "none"),
+            prediction=merged.get("prediction"),
+            library=library,
+            given=frozenset(merged),
         ))
     return out
+
+
+def _check_library_keys(merged: dict, where, path) -> None:
+    """The keys of library checks: ``sweep`` xor ``envmap``, sweep-only selectors,
+    ``max_fraction`` in [0, 1] and only on a library."""
+    if "sweep" in merged and "envmap" in merged:
+        raise ShrefInputError(f"{where('sweep')}: give either envmap or sweep, not both", path)
+    if "sweep" in merged and merged.get("coefficients") is not None:
+        raise ShrefInputError(f"{where('coefficients')}: a sweep check reads shref's own "
+                              "predictions from the database; drop coefficients", path)
+    if "sweep" not in merged:
+        for key in _SWEEP_ONLY:
+            if key in merged:
+                raise ShrefInputError(f"{where(key)}: only a check with sweep = ... selects "
+                                      "predictions by model, treatment or key", path)
+    if "prediction" in merged and ("order" in merged or "window" in merged):
+        raise ShrefInputError(f"{where('prediction')}: give either prediction or "
+                              "order/window, not both", path)
+    fraction = merged.get("max_fraction")
+    if fraction is not None and not 0 <= fraction <= 1:
+        raise ShrefInputError(f"{where('max_fraction')}: must be in [0, 1], got {fraction!r}",
+                              path)
 
 
 def _check_value(key: str, value: Any, where: str, path) -> None:

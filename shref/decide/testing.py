@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from os import PathLike
 
-from .gate import CheckResult, measure_check, run
+from .gate import CheckResult, judge_library, measure_check, run
 from .gate_file import GateCheck, read_gate_file
 
 __all__ = ["gate_checks", "assert_check", "assert_gate"]
@@ -29,7 +29,15 @@ def gate_checks(path: str | PathLike) -> list[GateCheck]:
 
 
 def assert_check(check: GateCheck, *, measure=measure_check) -> CheckResult:
-    """Measure one check; ``AssertionError`` with the measured value when it fails."""
+    """Measure one check; ``AssertionError`` with the measured value when it fails.
+
+    A library check (a sweep database or a folder of maps) is judged map by map, and the
+    message names the offending maps."""
+    if check.is_library:
+        result = judge_library(check)
+        if not result.passed:
+            raise AssertionError(f"{check.name}: {result.message}")
+        return result
     value, metrics = measure(check)
     margin = check.threshold - value
     message = (f"{check.name}: {check.metric} = {value:.4g}, threshold {check.threshold:.4g} "

@@ -57,6 +57,7 @@ class SweepProgress:
         self._log_interval = log_interval
         self._enabled = enabled
         self._bar = None
+        self._logged_last = False
         if enabled and getattr(self._stream, "isatty", lambda: False)():
             from tqdm import tqdm
 
@@ -95,8 +96,10 @@ class SweepProgress:
             self._bar.set_postfix_str(self.status(), refresh=True)
             return
         now = time.monotonic()
-        if now - self._last_log >= self._log_interval or self.finished == self.planned:
+        last = self.finished == self.planned and not self._logged_last
+        if now - self._last_log >= self._log_interval or last:
             self._last_log = now
+            self._logged_last = self._logged_last or last
             print(f"sweep: {self.finished}/{self.planned} tasks: {self.status()}",
                   file=self._stream, flush=True)
 

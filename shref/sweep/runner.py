@@ -35,7 +35,7 @@ from pathlib import Path
 from ..errors import ShrefInputError
 from ..measure.settings import RunSettings
 from .database import SweepDatabase
-from .maps import expand_maps
+from .maps import expand_maps, map_content_hash
 from .progress import SweepProgress, format_duration
 from .scheduler import Executor, SchedulerSpec, open_executor, parse_scheduler
 from .task import SweepTask, TaskResult, settings_key
@@ -109,16 +109,25 @@ def plan_tasks(maps: Sequence[str], settings: Sequence[RunSettings]) -> list[Swe
 
 
 def _failure(task: SweepTask, exc: BaseException) -> TaskResult:
-    """The result of a task that never returned (its worker died, it was cancelled)."""
+    """The result of a task that never returned (its worker died, it was cancelled).
+
+    The worker's content hash is lost with it, so the client hashes the map itself when
+    it can read it (a local cluster always can): the failed attempt then counts against
+    the same task as the worker's own results do.
+    """
     name = type(exc).__name__
     if name == "KilledWorker":
         text = ("KilledWorker: the worker process died while running this task (killed, or "
                 "out of memory: see docs/scaling.md for the memory a map needs)")
     else:
         text = f"{name}: {exc}"
+    try:
+        map_hash = map_content_hash(task.map)
+    except ShrefInputError:  # not readable here (a cluster's file system): unknown
+        map_hash = None
     now = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
-    return TaskResult(task=task, status="failed", error=text, error_kind="error",
-                      started_utc=now, finished_utc=now)
+    return TaskResult(task=task, status="failed", map_hash=map_hash, error=text,
+                      error_kind="error", started_utc=now, finished_utc=now)
 
 
 def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings],
@@ -205,8 +214,7 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
             bar = SweepProgress(len(tasks), to_measure=likely_new, workers=executor.workers,
                                 enabled=progress)
             try:
-                for task in tasks:
-                    executor.submit(task)
+                executor.submit_all(tasks)
                 while executor.pending():
                     for task, result in executor.wait(timeout=1.0):
                         if isinstance(result, BaseException):

@@ -85,6 +85,11 @@ class Executor:
         """Queue ``task``; returns a handle that :meth:`wait` gives back with its result."""
         raise NotImplementedError
 
+    def submit_all(self, tasks: list[SweepTask]) -> None:
+        """Queue many tasks at once (in order)."""
+        for task in tasks:
+            self.submit(task)
+
     def wait(self, timeout: float) -> list[tuple[object, TaskResult | BaseException]]:
         """Finished tasks ``(handle, result)``, waiting up to ``timeout`` s for the first;
         the result is an exception when the task could not run at all (a dead worker)."""
@@ -213,6 +218,21 @@ class DaskExecutor(Executor):
                                     key=f"shref-sweep-{uuid.uuid4().hex}")
         self._futures[future] = task
         return task
+
+    def submit_all(self, tasks: list[SweepTask]) -> None:
+        """All tasks in one graph update: Dask then sees one large group of independent
+        ("root-ish") tasks and queues them on the scheduler, handing each worker a task
+        only when it has a free thread (with ``worker-saturation = 1.0``), so a worker
+        that dies holds only the task it runs."""
+        import uuid
+
+        if not tasks:
+            return
+        futures = self.client.map(run_task, tasks, variant=self._variant,
+                                  drjit_threads=self._threads,
+                                  threads_by_host=self._threads_by_host, pure=False,
+                                  key=[f"shref-sweep-{uuid.uuid4().hex}" for _ in tasks])
+        self._futures.update(zip(futures, tasks, strict=True))
 
     def wait(self, timeout: float) -> list[tuple[object, TaskResult | BaseException]]:
         from distributed import wait

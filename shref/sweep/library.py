@@ -1,0 +1,122 @@
+"""One metric of one prediction over a library, read from a sweep database (for gates).
+
+:func:`library_values` selects, among the database's current tasks, those of one scene
+(and, when asked, one spp and resolution: a database may hold several settings of a
+scene, and then the selection must make it unique), and returns per map the value of a
+metric for one prediction against one reference. The prediction is named by its key
+(``sh:2+hann``, a model's key) or by (model, order, window, treatment). Maps whose task
+failed, or whose task lacks that prediction, are returned apart with the reason, so a
+gate counts them as offending rather than passing them silently.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from os import PathLike
+
+from ..errors import ShrefInputError
+from ..measure.names import METRICS
+from .database import SweepDatabase
+from .maps import display_names
+
+__all__ = ["LibraryValues", "library_values"]
+
+
+@dataclasses.dataclass
+class LibraryValues:
+    """Per map the metric value, or why there is none.
+
+    Attributes
+    ----------
+    values
+        map -> value (a NaN metric is listed in ``missing`` instead).
+    missing
+        map -> reason (the task failed, or did not measure this prediction).
+    names
+        map -> short display name.
+    settings_key, settings
+        The selected settings group.
+    """
+
+    values: dict[str, float]
+    missing: dict[str, str]
+    names: dict[str, str]
+    settings_key: str
+    settings: dict
+
+    @property
+    def maps(self) -> int:
+        return len(self.values) + len(self.missing)
+
+
+def _describe(settings: dict) -> str:
+    res = settings.get("resolution")
+    return (f"spp {settings.get('spp')}, resolution "
+            f"{'film' if res is None else f'{res[0]}x{res[1]}'}, orders "
+            f"{settings.get('orders')}")
+
+
+def library_values(location: str | PathLike, *, scene: str, metric: str,
+                   reference: str = "unshadowed", model: str = "sh", order: int | None = None,
+                   window: str | None = None, treatment: str = "none",
+                   prediction: str | None = None, spp: int | None = None,
+                   resolution: tuple[int, int] | None = None) -> LibraryValues:
+    """Per map of a sweep the value of ``metric`` (module docstring).
+
+    Raises
+    ------
+    ShrefInputError
+        Not a sweep database; no tasks of ``scene`` (with that spp/resolution); several
+        settings of the scene and no spp/resolution to choose; no task measured the
+        prediction.
+    """
+    METRICS.validate(metric)
+    with SweepDatabase(location, readonly=True) as db:
+        tasks = [t for t in db.tasks() if t["scene"] == scene]
+        if not tasks:
+            scenes = sorted({t["scene"] for t in db.tasks()})
+            raise ShrefInputError(f"the sweep holds no tasks of scene {scene!r} (it holds: "
+                                  f"{', '.join(scenes) or 'nothing yet'})", db.path)
+        groups: dict[str, dict] = {}
+        for t in tasks:
+            groups.setdefault(t["settings_key"], json.loads(t["settings_json"]))
+        chosen = {k: s for k, s in groups.items()
+                  if (spp is None or s.get("spp") == spp)
+                  and (resolution is None or s.get("resolution") == list(resolution))}
+        if len(chosen) != 1:
+            listed = "; ".join(_describe(s) for s in groups.values())
+            what = "none matches" if not chosen else "several match"
+            raise ShrefInputError(
+                f"the sweep holds {len(groups)} settings of scene {scene!r} ({listed}); "
+                f"{what} the check: set spp and resolution to choose one", db.path)
+        key, settings = next(iter(chosen.items()))
+        tasks = [t for t in tasks if t["settings_key"] == key]
+        if prediction is not None:
+            where, args = "prediction = ?", (prediction,)
+            wanted = f"prediction {prediction!r}"
+        else:
+            where = 'model = ? AND treatment = ? AND "window" IS ? AND "order" IS ?'
+            args = (model, treatment, window, order)
+            wanted = (f"model {model!r} order {order}" + (f" window {window!r}" if window else "")
+                      + (f" treatment {treatment!r}" if treatment != "none" else ""))
+        found = {r["map"]: r[metric] for r in db.results(
+            where=f"settings_key = ? AND reference = ? AND {where}",
+            args=(key, reference, *args), columns=("map", metric))}
+    names = display_names(t["map"] for t in tasks)
+    done = [t for t in tasks if t["status"] == "done"]
+    if done and not found:
+        raise ShrefInputError(f"the sweep did not measure {wanted} against {reference!r} "
+                              f"for scene {scene!r} ({_describe(settings)})", location)
+    values, missing = {}, {}
+    for t in tasks:
+        m = t["map"]
+        if t["status"] != "done":
+            missing[m] = f"task failed: {t['error']}"
+        elif found.get(m) is None:
+            missing[m] = (f"{metric} is not a number" if m in found
+                          else f"no {wanted} measured")
+        else:
+            values[m] = float(found[m])
+    return LibraryValues(values=values, missing=missing, names=names, settings_key=key,
+                         settings=settings)

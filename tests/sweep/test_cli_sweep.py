@@ -1,0 +1,79 @@
+"""``shref sweep`` on the command line: exit codes, options passed to RunSettings, summary."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from shref.cli import main
+from shref.measure import RunSettings
+from shref.sweep import SweepDatabase
+
+TINY = ["--spp", "2", "--resolution", "8x8", "--orders", "0-2", "--scheduler", "serial",
+        "--no-progress"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["sweep", "-o", "x"], "name the maps"),
+    (["sweep", "builtin:constant"], "-o DIR is required"),
+    (["sweep", "builtin:constant", "-o", "x", "--scheduler", "mpi://x"], "--scheduler"),
+    (["sweep", "builtin:constant", "-o", "x", "--export", "r.xlsx"], "export format"),
+    (["sweep", "builtin:constant", "-o", "x", "--spp", "0"], "spp"),
+    (["sweep", "builtin:constant", "-o", "x", "--scenes", "nonesuch"], "nonesuch"),
+    (["sweep", "builtin:constant", "-o", "x", "--reference", "sideways"], "reference"),
+    (["sweep", "/no/such/map.exr", "-o", "x", "--scheduler", "serial"], "no such map"),
+])
+def test_bad_input_exits_2(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("option, field", [("--models", "models"), ("--occlusion", "occlusion")])
+def test_models_and_occlusion_pass_through_only_where_settings_have_them(
+        tmp_path, capsys, option, field):
+    has = field in {f.name for f in dataclasses.fields(RunSettings)}
+    if has:  # after the lighting-model / occlusion work: the value reaches RunSettings
+        from shref.cli.sweep import _optional_fields
+
+        class Args:
+            models = occlusion = None
+
+        args = Args()
+        setattr(args, field, "a,b")
+        assert _optional_fields(args) == {field: ("a", "b")}
+        return
+    rc = main(["sweep", "builtin:constant", "-o", str(tmp_path / "s"), option, "x", *TINY])
+    assert rc == 2
+    assert f"RunSettings has a {field!r} field" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()  # refused before anything ran
+
+
+def test_sweep_summary_and_export(tmp_path, capsys):
+    out = tmp_path / "s"
+    argv = ["sweep", "builtin:lobe?power=3&width=64", "--scenes", "sphere,occlusion",
+            "--reference", "shadowed", "-o", str(out), "--export", str(tmp_path / "r.csv"),
+            *TINY]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "summary.html" in printed and "exported 12 rows" in printed
+    db = SweepDatabase(out, readonly=True)
+    assert {t["scene"] for t in db.tasks()} == {"sphere", "occlusion"}
+    assert db.runs()[0]["status"] == "finished" and db.runs()[0]["command"]
+    assert main(argv) == 0  # resumed: nothing to do
+    assert SweepDatabase(out, readonly=True).runs()[-1]["skipped"] == 2
+    (out / "summary.md").unlink()
+    assert main(["sweep", "--summary", str(out), "--tolerance", "0.5",
+                 "--export", str(tmp_path / "r.parquet")]) == 0
+    assert "against the shadowed reference" in (out / "summary.md").read_text()
+    assert (tmp_path / "r.parquet").stat().st_size > 0
+    assert main(["sweep", "--summary", str(tmp_path)]) == 2  # no database there
+
+
+def test_a_failed_task_exits_1(tmp_path, capsys):
+    bad = tmp_path / "bad.hdr"
+    bad.write_bytes(b"#?RADIANCE\n")
+    rc = main(["sweep", str(bad), "builtin:constant", "-o", str(tmp_path / "s"), *TINY])
+    assert rc == 1
+    assert "1 of 2 tasks failed" in capsys.readouterr().err

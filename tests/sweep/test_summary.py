@@ -1,0 +1,76 @@
+"""The library summary: recommendations as the in-process recommenders give them, worst
+maps first, self-contained HTML, Markdown with its plots, readable during a run."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+
+import pytest
+
+from shref.measure import measure, recommend
+from shref.measure.recommend import recommend_cheapest
+from shref.sweep import SweepDatabase
+from shref.sweep.summary import library_summary, write_summary
+
+from .conftest import tiny_settings
+
+
+def _in_process(map_spec, scene):
+    return measure(tiny_settings(scene, envmap=map_spec, cache=False), progress=False)
+
+
+@pytest.mark.parametrize("tolerance", [0.15, 0.3])  # mixed statuses; mixed choices
+def test_recommendations_equal_the_in_process_recommenders(built_sweep, tolerance):
+    folder, maps = built_sweep
+    summary = library_summary(folder, tolerance=tolerance)
+    assert [g.scene for g in summary.groups] == ["occlusion", "sphere"]
+    for group in summary.groups:
+        assert {v.map for v in group.verdicts} == set(maps)
+        for v in group.verdicts:
+            m = _in_process(v.map, group.scene)
+            ref = m.settings.reference
+            mine = recommend_cheapest(
+                [(k, p.floats, p.order, m.metrics[k][ref]) for k, p in m.predictions.items()],
+                m.floor_metrics[ref], metric="rel_rmse", tolerance=tolerance, envmap=v.map,
+                scene=group.scene)
+            assert (v.status, v.choice, v.floats, v.value) == (
+                mine.status, mine.choice, mine.floats, mine.value_at_order)
+            # plain SH only: the cheapest prediction is the smallest sufficient order
+            by_order = recommend(dataclasses.replace(
+                m, settings=m.settings.replace(tolerance=tolerance)))
+            assert (v.status, v.order) == (by_order.status, by_order.order)
+
+
+def test_maps_are_sorted_worst_first_and_a_tolerance_can_be_asked(built_sweep):
+    folder, _ = built_sweep
+    for group in library_summary(folder, tolerance=0.15).groups:
+        keys = [v.sort_key() for v in group.verdicts]
+        assert keys == sorted(keys)
+    loose = library_summary(folder, tolerance=10.0)  # everything meets at the cheapest
+    assert {(v.status, v.choice) for g in loose.groups for v in g.verdicts} == {("met", "sh:0")}
+    assert all(share == 1.0 for g in loose.groups for share in g.handled().values())
+
+
+def test_summary_files(built_sweep):
+    folder, maps = built_sweep
+    files = write_summary(folder)
+    page = files["html"].read_text()
+    assert not re.search(r"""(src|href)=["'](?!data:)""", page)  # nothing external
+    assert "<script" not in page and page.count("data:image/png;base64,") == 4
+    text = files["markdown"].read_text()
+    pngs = re.findall(r"!\[[a-z]+\]\((summary_files/[^)]+\.png)\)", text)
+    assert len(pngs) == 4 and all((folder / p).read_bytes()[:4] == b"\x89PNG" for p in pngs)
+    doc = json.loads(files["json"].read_text())
+    assert doc["format"] == "shref.sweep-summary/1" and doc["tasks"]["done"] == 6
+    assert {m["map"] for g in doc["groups"] for m in g["maps"]} == set(maps)
+    assert all(name in text for name in ("m0.exr", "m1.exr", "builtin:lobe"))
+
+
+def test_summary_while_a_sweep_writes(built_sweep):
+    folder, _ = built_sweep
+    with SweepDatabase(folder) as writer, writer.transaction() as con:
+        con.execute("UPDATE runs SET status = 'running'")  # a writer mid-transaction
+        summary = library_summary(folder)
+        assert summary.tasks_done == 6 and summary.runs[0]["status"] == "finished"
