@@ -22,7 +22,8 @@ ones, ``close``. Dask's own handling of a dead worker is narrowed for local clus
 ``allowed-failures = 0`` (a task whose worker dies is reported at once, as
 :class:`distributed.KilledWorker`, and the sweep's bounded retries decide: every attempt
 is then counted in the database) and ``worker-saturation = 1.0`` (a worker holds only the
-task it runs, so a dying worker takes no queued task with it).
+task it runs, so a dying worker takes no queued task with it); its workers start without
+Dask's ``MALLOC_TRIM_THRESHOLD_`` (:data:`WORKER_ENVIRON`).
 """
 
 from __future__ import annotations
@@ -36,7 +37,13 @@ from ..errors import ShrefInputError
 from .task import SweepTask, TaskResult, cpu_count, run_task
 
 __all__ = ["SchedulerSpec", "parse_scheduler", "Executor", "SerialExecutor", "DaskExecutor",
-           "open_executor"]
+           "open_executor", "WORKER_ENVIRON"]
+
+#: Environment of the worker processes of a local cluster: Dask's default less its
+#: ``MALLOC_TRIM_THRESHOLD_``, which turns off glibc's adaptive mmap threshold and makes
+#: every large numpy temporary a fresh mmap: the metrics of a task took 2-3x longer with it
+#: (docs/scaling.md). BLAS stays single-threaded, as Dask sets it.
+WORKER_ENVIRON = {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}
 
 _TCP = re.compile(r"^(tcp|tls|ucx|inproc)://[^\s/]+(:\d+)?/?$")
 
@@ -178,7 +185,8 @@ class DaskExecutor(Executor):
                 if drjit_threads is None:
                     self._threads = max(1, cpu_count() // n)
                 with dask.config.set({"distributed.scheduler.allowed-failures": 0,
-                                      "distributed.scheduler.worker-saturation": 1.0}):
+                                      "distributed.scheduler.worker-saturation": 1.0,
+                                      "distributed.nanny.pre-spawn-environ": WORKER_ENVIRON}):
                     self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
                                                  processes=True,
                                                  dashboard_address=dashboard_address)
