@@ -6,14 +6,16 @@ For each lat-long size (1024×512 ... 16384×8192) a synthetic map (a smooth sky
 small sun and texel noise, so that it neither compresses to nothing nor is band-limited)
 is written as an OpenEXR file (float32 RGB, ZIP), then measured by one sweep task
 (:func:`shref.sweep.task.run_task`: hash, read, project, render, measure) at shref
-sweep's default settings (sphere, 256 spp × 2 seeds, 256×256, SH orders 0–8, render cache
-off) in a **fresh process** with one Dr.Jit thread, as one worker of ``--scheduler
-local`` runs it. Reported per size: the file size, the task's parts (seconds) and the
-process's peak resident memory (``ru_maxrss``, which includes the ~0.3 GiB of Python,
-Mitsuba and Dr.Jit themselves). Sizes whose peak would not fit next to the machine's
-other work (available memory < 3× the map's float32 size + 2 GiB) are skipped, said so.
+sweep's default settings (``--scene``, default sphere; 256 spp × 2 seeds, 256×256, SH
+orders 0–8, render cache off) in a **fresh process** with one Dr.Jit thread, as one
+worker of ``--scheduler local`` runs it. Reported per size: the file size, the task's
+parts (seconds) and the process's peak resident memory (``ru_maxrss``, which includes
+the ~0.3 GiB of Python, Mitsuba and Dr.Jit themselves). Sizes whose peak would not fit
+next to the machine's other work (available memory < 3× the map's float32 size + 2 GiB)
+are skipped, said so.
 
-Writes ``task_cost.json`` and ``task_cost.md``; ``docs/scaling.md`` quotes them.
+Writes ``task_cost.json`` and ``task_cost.md`` (``task_cost_SCENE.*`` for another
+scene); ``docs/scaling.md`` quotes them.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from shref._backend import select_variant
 select_variant("llvm_ad_rgb")
 from shref.measure import RunSettings
 from shref.sweep.task import SweepTask, run_task, settings_key
-s = RunSettings(scene="sphere", envmap=sys.argv[1], cache=False)
+s = RunSettings(scene=sys.argv[2], envmap=sys.argv[1], cache=False)
 t0 = time.perf_counter()
 r = run_task(SweepTask(settings=s, settings_key=settings_key(s)), drjit_threads=1)
 wall = time.perf_counter() - t0
@@ -75,10 +77,14 @@ def _available_gib() -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-o", "--output", default="reports/sweep-task-cost")
+    ap.add_argument("--scene", default="sphere", help="scene of the task (default sphere)")
+    ap.add_argument("--sizes", default=",".join(f"{w}x{h}" for w, h in SIZES),
+                    help="map sizes WxH, comma-separated (default: 1K to 16K)")
     args = ap.parse_args()
+    sizes = [tuple(int(v) for v in size.split("x")) for size in args.sizes.split(",")]
     rows = []
     with tempfile.TemporaryDirectory(prefix="shref-task-cost-") as tmp:
-        for width, height in SIZES:
+        for width, height in sizes:
             need = 3 * width * height * 12 / 2**30 + 2
             if _available_gib() < need:
                 rows.append({"map": f"{width}x{height}", "skipped":
@@ -89,7 +95,7 @@ def main() -> int:
             _write_map(path, width, height)
             written = time.perf_counter() - t0
             load = os.getloadavg()[0]
-            proc = subprocess.run([sys.executable, "-c", _PROBE, str(path)],
+            proc = subprocess.run([sys.executable, "-c", _PROBE, str(path), args.scene],
                                   capture_output=True, text=True, timeout=3600)
             if proc.returncode != 0:
                 rows.append({"map": f"{width}x{height}", "skipped": proc.stderr[-500:]})
@@ -107,9 +113,10 @@ def main() -> int:
     doc = {"script": "benchmarks/sweep_task_cost.py", "variant": "llvm_ad_rgb",
            "drjit_threads": 1, "cpu": os.cpu_count(),
            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-           "settings": "sphere, 256 spp x 2 seeds, 256x256, orders 0-8, cache off",
+           "settings": f"{args.scene}, 256 spp x 2 seeds, 256x256, orders 0-8, cache off",
            "rows": rows}
-    (out / "task_cost.json").write_text(json.dumps(doc, indent=1) + "\n")
+    stem = "task_cost" if args.scene == "sphere" else f"task_cost_{args.scene}"
+    (out / f"{stem}.json").write_text(json.dumps(doc, indent=1) + "\n")
     cols = ["map", "file_mib", "hash_s", "project_s", "render_s", "metrics_s", "task_s",
             "peak_rss_mib", "load_average"]
     lines = [f"# One sweep task by map size ({doc['started_utc']}, {doc['settings']}, "
@@ -121,7 +128,7 @@ def main() -> int:
             continue
         lines.append("| " + " | ".join(
             r[c] if isinstance(r[c], str) else f"{r[c]:.3g}" for c in cols) + " |")
-    (out / "task_cost.md").write_text("\n".join(lines) + "\n")
+    (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

@@ -475,6 +475,16 @@ def _shared_data() -> Path:
     return Path(env) if env else Path(__file__).resolve().parents[2] / "shared" / "data"
 
 
+def _machine_busy_s() -> float | None:
+    """CPU seconds all processes of this machine have spent busy (``/proc/stat``)."""
+    try:
+        fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return None
+    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle + iowait
+    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
 def _tree_bytes(path: Path) -> int:
     return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
 
@@ -507,10 +517,16 @@ def _case_sweep(ctx: BenchContext) -> CaseResult:
             if threads is not None:
                 command += ["--drjit-threads", str(threads)]
             load = os.getloadavg()[0]
+            import resource
+
+            cpu0, busy0 = resource.getrusage(resource.RUSAGE_CHILDREN), _machine_busy_s()
             t0 = time.perf_counter()
             proc = subprocess.run(command, env={**os.environ, "SHREF_CACHE_DIR": str(cache)},
                                   capture_output=True, text=True, timeout=7200)
             wall = time.perf_counter() - t0
+            cpu1, busy1 = resource.getrusage(resource.RUSAGE_CHILDREN), _machine_busy_s()
+            ours = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
+            others = None if busy0 is None else max(0.0, busy1 - busy0 - ours) / wall
             if proc.returncode != 0:
                 raise RuntimeError(f"shref sweep --scheduler {scheduler} exited "
                                    f"{proc.returncode}: {proc.stderr[-2000:]}")
@@ -526,6 +542,7 @@ def _case_sweep(ctx: BenchContext) -> CaseResult:
                 **{f"task_s_{scene}": v for scene, v in c["task_s_by_scene"].items()},
                 "render_s_mean": c["render_s_mean"], "project_s_mean": c["project_s_mean"],
                 "metrics_s_mean": c["metrics_s_mean"], "hash_s_mean": c["hash_s_mean"],
+                "task_cpu_s_mean": c["cpu_s_mean"],
                 "dispatch_gap_ms": None if gap is None else 1e3 * gap,
                 "overhead_fraction": c["overhead_fraction"],
                 "peak_rss_mib": c["peak_rss_mib"],
@@ -533,6 +550,8 @@ def _case_sweep(ctx: BenchContext) -> CaseResult:
                 / 1024 / c["tasks"],
                 "render_cache_mib_per_task": _tree_bytes(cache) / 2**20 / c["tasks"],
                 "load_average_at_start": load,
+                "cpu_s_per_task": ours / c["tasks"], "cores_used": ours / wall,
+                "cores_busy_with_other_work": others,
             })
             rows[-1].update({"drjit_threads": threads or 1, "throughput_ratio_command": None,
                              "throughput_ratio_span": None})
@@ -563,6 +582,10 @@ def _case_sweep(ctx: BenchContext) -> CaseResult:
         "dispatch_gap_ms: per worker, mean time between the end of a task and the start of "
         "its next (the scheduler's cost per task, worker clocks); overhead_fraction = that "
         "gap / mean task time",
+        "cpu_s_per_task: CPU time (user + system) of the sweep process and all its "
+        "children (the Dask workers) per task; cores_used = that CPU time / wall; "
+        "cores_busy_with_other_work: the machine's other busy CPU time (/proc/stat) / wall, "
+        "what other users of this shared machine took meanwhile",
         "throughput_ratio_command (on each serial row) = its command_wall_s / local's: how "
         "much more throughput local gives than that serial run (what users get); "
         "throughput_ratio_span the same over the task spans (start-up excluded); "

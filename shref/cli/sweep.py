@@ -66,6 +66,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dashboard-address", default=":8787",
                    help="where a local cluster serves the Dask dashboard (default :8787; "
                         "'none' for none)")
+    p.add_argument("--memory-limit", default=None,
+                   help="memory of each local worker, e.g. 12GiB (default: the machine's "
+                        "memory / workers; a 16K map needs ~12 GiB, docs/scaling.md)")
     p.add_argument("--export", action="append", default=[], metavar="FILE",
                    help="also export the results to FILE.parquet or FILE.csv (repeatable)")
     p.add_argument("--no-cache", action="store_true", help="do not use the render cache")
@@ -152,12 +155,16 @@ def run(args: argparse.Namespace) -> int:
             raise ShrefInputError("export format must be .parquet or .csv (by the suffix)",
                                   target)
     spec = parse_scheduler(args.scheduler)
+    if args.memory_limit is not None and spec.kind != "local":
+        raise ShrefInputError("--memory-limit is for --scheduler local / local:N (an existing "
+                              "cluster's workers take dask worker --memory-limit)")
     settings = _settings(args)
     dashboard = None if args.dashboard_address in ("none", "") else args.dashboard_address
     outcome = run_sweep(args.maps, settings, args.output, scheduler=spec,
                         retries=args.retries, variant=args.variant,
                         drjit_threads=args.drjit_threads, progress=not args.no_progress,
-                        summary=not args.no_summary, dashboard_address=dashboard)
+                        summary=not args.no_summary, dashboard_address=dashboard,
+                        memory_limit=args.memory_limit)
     if outcome.summary:
         print(f"summary: {outcome.summary['html']}\n         {outcome.summary['markdown']}")
     print(f"database: {outcome.database}")

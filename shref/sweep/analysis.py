@@ -52,7 +52,7 @@ def run_costs(location: str | PathLike, run_id: int | None = None) -> dict:
                       if t["pid"] == pid)
         gaps += [b[0] - a[1] for a, b in zip(mine, mine[1:], strict=False)]
     parts = {k: float(np.mean([t[k] for t in tasks if t[k] is not None] or [np.nan]))
-             for k in ("hash_s", "project_s", "render_s", "metrics_s")}
+             for k in ("hash_s", "project_s", "render_s", "metrics_s", "cpu_s")}
     by_scene = {}
     for scene in sorted({t["scene"] for t in tasks}):
         by_scene[scene] = float(np.mean([t["task_s"] for t in tasks if t["scene"] == scene]))

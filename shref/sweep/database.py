@@ -25,7 +25,8 @@ SQL words):
     ``status`` ``done`` or ``failed`` (with ``attempts``, ``error``, ``error_kind``,
     ``traceback``), ``current`` (1 for the latest content of each map path under each
     settings key; older content stays as history), the settings JSON, timings (seconds:
-    ``hash_s``, ``project_s``, ``render_s``, ``metrics_s``, ``task_s``), the worker
+    ``hash_s``, ``project_s``, ``render_s``, ``metrics_s``, ``task_s``; ``cpu_s``, the
+    worker process's CPU time during the task), the worker
     (``host``, ``worker``, ``pid``, ``peak_rss_mib``) and versions (shref, Mitsuba,
     Dr.Jit, numpy, Python, variant, Dr.Jit threads).
 ``rows``
@@ -40,8 +41,9 @@ SQL words):
 
 Each finished task is written in one transaction (task, rows, floors, superseding the
 map's older content), so a crash loses at most the tasks still in flight. A missing
-metric column (a database made before a metric was added to
-:data:`~shref.measure.names.METRICS`) is added on open (NULL for old rows).
+column (a database made before a metric was added to
+:data:`~shref.measure.names.METRICS`, or before a timing was recorded) is added on open
+(NULL for old rows).
 """
 
 from __future__ import annotations
@@ -69,7 +71,7 @@ DATABASE_NAME = "sweep.sqlite"
 #: seconds a reader or writer waits for another connection's lock
 _BUSY_TIMEOUT_MS = 60_000
 
-_TIMING = ("hash_s", "project_s", "render_s", "metrics_s", "task_s")
+_TIMING = ("hash_s", "project_s", "render_s", "metrics_s", "task_s", "cpu_s")
 _ENVIRONMENT = {"host": "host", "worker": "worker", "pid": "pid", "peak_rss_mib": "peak_rss_mib",
                 "shref_version": "shref", "mitsuba_version": "mitsuba",
                 "drjit_version": "drjit", "numpy_version": "numpy",
@@ -215,6 +217,10 @@ class SweepDatabase:
                                   f"(found {None if row is None else row[0]!r})", self.path)
 
     def _migrate(self) -> None:
+        have = {r[1] for r in self._con.execute("PRAGMA table_info(tasks)")}
+        for column in _TIMING:
+            if column not in have:
+                self._con.execute(f"ALTER TABLE tasks ADD COLUMN {_q(column)} REAL")
         have = {r[1] for r in self._con.execute("PRAGMA table_info(rows)")}
         for column in metric_columns():
             if column not in have:
@@ -259,11 +265,8 @@ class SweepDatabase:
 
     def update_run(self, run_id: int, **fields) -> None:
         """Set columns of run ``run_id`` (counts, status, ``finished_utc``, ``wall_s``)."""
-        if not fields:
-            return
-        sets = ", ".join(f"{_q(k)} = ?" for k in fields)
         with self.transaction() as con:
-            con.execute(f"UPDATE runs SET {sets} WHERE run_id = ?", (*fields.values(), run_id))
+            self._update_run(con, run_id, fields)
 
     def runs(self) -> list[dict]:
         """Every run, oldest first."""
@@ -296,10 +299,12 @@ class SweepDatabase:
         r = self._con.execute("SELECT error FROM tasks WHERE task_key = ?", (task_key,)).fetchone()
         return None if r is None else r["error"]
 
-    def record(self, result: TaskResult, *, run_id: int, attempts: int = 1) -> None:
+    def record(self, result: TaskResult, *, run_id: int, attempts: int = 1,
+               counts: dict | None = None) -> None:
         """Store a finished or failed task in one transaction; it becomes the current
         content of its map (older content of the same map and settings is kept as
-        history, ``current = 0``)."""
+        history, ``current = 0``). ``counts`` (``computed``, ``skipped``, ...) update the
+        run's row in the same transaction."""
         if result.status not in ("done", "failed"):
             raise ValueError(f"only done or failed tasks are stored, not {result.status!r}")
         task = result.task
@@ -334,14 +339,23 @@ class SweepDatabase:
                     f"INSERT INTO floors ({', '.join(floor_cols)}) VALUES "
                     f"({', '.join('?' * len(floor_cols))})",
                     [[key] + [f[c] for c in floor_cols[1:]] for f in result.floors])
+            self._update_run(con, run_id, counts)
 
-    def make_current(self, result: TaskResult) -> None:
+    def make_current(self, result: TaskResult, *, run_id: int | None = None,
+                     counts: dict | None = None) -> None:
         """A skipped task's stored content is the map's current content again (a map
-        reverted to an earlier version)."""
+        reverted to an earlier version); ``counts`` as for :meth:`record`."""
         key = result.task_key
         with self.transaction() as con:
             self._supersede(con, result.task.map, result.task.settings_key, key)
             con.execute('UPDATE tasks SET "current" = 1 WHERE task_key = ?', (key,))
+            self._update_run(con, run_id, counts)
+
+    @staticmethod
+    def _update_run(con, run_id: int | None, fields: dict | None) -> None:
+        if run_id is not None and fields:
+            sets = ", ".join(f"{_q(k)} = ?" for k in fields)
+            con.execute(f"UPDATE runs SET {sets} WHERE run_id = ?", (*fields.values(), run_id))
 
     @staticmethod
     def _supersede(con, map_spec: str, settings_key: str, key: str) -> None:

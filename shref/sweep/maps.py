@@ -58,13 +58,10 @@ def _group_cube_faces(files: list[Path]) -> list[Path | str]:
                 for w in naming:
                     grouped[words[w]] = pattern
                 break
-    out: list[Path | str] = []
+    out: dict[Path | str, None] = {}  # ordered set
     for f in files:
-        if f not in grouped:
-            out.append(f)
-        elif grouped[f] not in out:
-            out.append(grouped[f])
-    return out
+        out.setdefault(grouped.get(f, f), None)
+    return list(out)
 
 
 def _scan(folder: Path) -> list[str]:
@@ -85,7 +82,7 @@ def expand_maps(specs: Iterable[str]) -> list[str]:
     ShrefInputError
         A path that does not exist, a folder without maps, or no maps at all.
     """
-    out: list[str] = []
+    out: dict[str, None] = {}  # ordered set: a library may hold 10^4 maps
     for spec in specs:
         spec = str(spec)
         if _is_spec(spec):
@@ -102,10 +99,10 @@ def expand_maps(specs: Iterable[str]) -> list[str]:
                 found = [str(p.absolute())]
             else:
                 raise ShrefInputError("no such map file or folder", p)
-        out += [f for f in found if f not in out]
+        out.update(dict.fromkeys(found))
     if not out:
         raise ShrefInputError("no maps given: name map files, folders or builtin: specs")
-    return out
+    return list(out)
 
 
 def map_files(spec: str) -> list[Path]:

@@ -135,7 +135,7 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
               retries: int = DEFAULT_RETRIES, variant: str | None = None,
               drjit_threads: int | None = None, progress: bool = True,
               command: str | None = None, summary: bool = True,
-              dashboard_address: str | None = ":8787",
+              dashboard_address: str | None = ":8787", memory_limit: str | None = None,
               on_result: Callable[[TaskResult, Executor], None] | None = None,
               log=None) -> SweepOutcome:
     """Measure every map under every settings (one per scene) into ``output_dir``.
@@ -157,6 +157,8 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
         Extra attempts of a task that failed for a reason other than bad input.
     variant, drjit_threads
         Mitsuba variant and Dr.Jit threads on the workers (None: the executor's rule).
+    dashboard_address, memory_limit
+        Of a local cluster (:class:`~shref.sweep.scheduler.DaskExecutor`).
     progress
         Show the live bar (or status lines off a terminal) on stderr.
     command
@@ -198,7 +200,8 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
         tasks.sort(key=lambda t: not t.known)  # likely skips first (stable otherwise)
         likely_new = sum(1 for t in tasks if not t.known)
         with open_executor(spec, variant=variant, drjit_threads=drjit_threads,
-                           dashboard_address=dashboard_address) as executor:
+                           dashboard_address=dashboard_address,
+                           memory_limit=memory_limit) as executor:
             run_id = db.start_run(command=command or shlex.join(sys.argv),
                                   scheduler=str(spec), planned=len(tasks),
                                   dashboard=executor.dashboard, workers=executor.workers)
@@ -261,36 +264,39 @@ def _counts(o: SweepOutcome) -> dict:
 
 def _handle(result: TaskResult, db: SweepDatabase, executor: Executor, outcome: SweepOutcome,
             bar: SweepProgress, run_id: int, max_attempts: int) -> None:
-    """Commit one result; resubmit a failed attempt that has retries left."""
+    """Commit one result with the run's counts (one transaction); resubmit a failed
+    attempt that has retries left."""
     task = result.task
-    if result.status == "skipped" and result.previous == "done":
-        db.make_current(result)
-        outcome.skipped += 1
-        bar.skipped += 1
-    elif result.status == "skipped":  # unchanged content that failed for good before
-        db.make_current(result)
-        outcome.failed += 1
-        bar.failed += 1
-        outcome.failures.append({"map": task.map, "scene": task.scene,
-                                 "error": "failed in an earlier run, content unchanged: "
-                                          + (db.error(result.task_key) or "?")})
+    if result.status == "skipped":
+        if result.previous == "done":
+            outcome.skipped += 1
+            bar.skipped += 1
+        else:  # unchanged content that failed for good before: still failed
+            outcome.failed += 1
+            bar.failed += 1
+            outcome.failures.append({"map": task.map, "scene": task.scene,
+                                     "error": "failed in an earlier run, content unchanged: "
+                                              + (db.error(result.task_key) or "?")})
+        db.make_current(result, run_id=run_id, counts=_counts(outcome))
     elif result.status == "done":
-        db.record(result, run_id=run_id, attempts=db.attempts(result.task_key) + 1)
+        attempts = db.attempts(result.task_key) + 1
         outcome.computed += 1
         bar.done += 1
+        db.record(result, run_id=run_id, attempts=attempts, counts=_counts(outcome))
     else:
         attempts = db.attempts(result.task_key) + 1
-        db.record(result, run_id=run_id, attempts=attempts)
-        if result.error_kind != "input" and attempts < max_attempts:
+        retry = result.error_kind != "input" and attempts < max_attempts
+        if retry:
             outcome.retried += 1
             bar.retried += 1
-            bar.message(f"sweep: retrying ({attempts}/{max_attempts - 1} failed) "
-                        f"{task.name}: {result.error}")
-            executor.submit(dataclasses.replace(task, attempt=attempts + 1))
         else:
             outcome.failed += 1
             bar.failed += 1
             outcome.failures.append({"map": task.map, "scene": task.scene,
                                      "error": result.error})
-    db.update_run(run_id, **_counts(outcome))
+        db.record(result, run_id=run_id, attempts=attempts, counts=_counts(outcome))
+        if retry:
+            bar.message(f"sweep: retrying ({attempts}/{max_attempts - 1} failed) "
+                        f"{task.name}: {result.error}")
+            executor.submit(dataclasses.replace(task, attempt=attempts + 1))
     bar.update()

@@ -166,10 +166,14 @@ class DaskExecutor(Executor):
     dashboard_address
         Where a local cluster serves its dashboard (``":8787"``, ``":0"`` for any free
         port, None for none).
+    memory_limit
+        Memory of each local worker (``"12GiB"``; Dask's nanny restarts a worker that
+        passes 95 % of it); default Dask's: the machine's memory / workers.
     """
 
     def __init__(self, spec: SchedulerSpec, *, variant: str | None = None,
-                 drjit_threads: int | None = None, dashboard_address: str | None = ":8787"):
+                 drjit_threads: int | None = None, dashboard_address: str | None = ":8787",
+                 memory_limit: str | None = None):
         import dask
         from distributed import Client, LocalCluster
 
@@ -189,15 +193,22 @@ class DaskExecutor(Executor):
                                       "distributed.nanny.pre-spawn-environ": WORKER_ENVIRON}):
                     self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
                                                  processes=True,
-                                                 dashboard_address=dashboard_address)
+                                                 dashboard_address=dashboard_address,
+                                                 memory_limit=memory_limit or "auto")
                 self.client = Client(self._cluster)
                 self.description = f"local Dask cluster, {n} worker processes"
             else:
+                if memory_limit is not None:
+                    raise ShrefInputError("--memory-limit is for local clusters; give an "
+                                          "existing cluster's workers --memory-limit")
                 self.client = Client(spec.address, timeout="30s")
                 self.description = f"Dask scheduler {spec.address}"
         except OSError as exc:
             self.close()
             raise ShrefInputError(f"cannot reach the Dask scheduler {spec}: {exc}") from None
+        except ValueError as exc:  # a memory limit Dask cannot parse
+            self.close()
+            raise ShrefInputError(f"bad local cluster setting: {exc}") from None
         info = self.client.scheduler_info()
         workers = info.get("workers", {})
         self.workers = sum(w.get("nthreads", 1) for w in workers.values()) or 1
@@ -291,12 +302,14 @@ class DaskExecutor(Executor):
 
 
 def open_executor(spec: SchedulerSpec | str, *, variant: str | None = None,
-                  drjit_threads: int | None = None,
-                  dashboard_address: str | None = ":8787") -> Executor:
+                  drjit_threads: int | None = None, dashboard_address: str | None = ":8787",
+                  memory_limit: str | None = None) -> Executor:
     """The executor of ``spec`` (a :class:`SchedulerSpec` or its text)."""
     if isinstance(spec, str):
         spec = parse_scheduler(spec)
     if spec.kind == "serial":
+        if memory_limit is not None:
+            raise ShrefInputError("--memory-limit is for local Dask clusters, not serial")
         return SerialExecutor(variant=variant, drjit_threads=drjit_threads)
     return DaskExecutor(spec, variant=variant, drjit_threads=drjit_threads,
-                        dashboard_address=dashboard_address)
+                        dashboard_address=dashboard_address, memory_limit=memory_limit)

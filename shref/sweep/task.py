@@ -239,7 +239,7 @@ def run_task(task: SweepTask, *, variant: str | None = None, drjit_threads: int 
     from ..measure.run import measure
 
     started = _utc()
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     result = TaskResult(task=task, status="failed", started_utc=started)
     try:
         before = _file_state(task.map)
@@ -267,6 +267,7 @@ def run_task(task: SweepTask, *, variant: str | None = None, drjit_threads: int 
         result.error, result.error_kind = f"{type(exc).__name__}: {exc}", "error"
         result.traceback = traceback.format_exc()
     result.timing["task_s"] = time.perf_counter() - t0
+    result.timing["cpu_s"] = time.process_time() - cpu0  # every thread of this process
     result.finished_utc = _utc()
     if not result.environment:
         result.environment = {"host": socket.gethostname(), "pid": os.getpid(),

@@ -23,6 +23,8 @@ TINY = ["--spp", "2", "--resolution", "8x8", "--orders", "0-2", "--scheduler", "
     (["sweep", "builtin:constant", "-o", "x", "--scenes", "nonesuch"], "nonesuch"),
     (["sweep", "builtin:constant", "-o", "x", "--reference", "sideways"], "reference"),
     (["sweep", "/no/such/map.exr", "-o", "x", "--scheduler", "serial"], "no such map"),
+    (["sweep", "builtin:constant", "-o", "x", "--scheduler", "serial", "--memory-limit", "1GiB"],
+     "--memory-limit is for"),
 ])
 def test_bad_input_exits_2(tmp_path, monkeypatch, capsys, argv, message):
     monkeypatch.chdir(tmp_path)

@@ -112,9 +112,11 @@ def test_a_metric_added_later_becomes_a_column(tmp_path):
     db = SweepDatabase(tmp_path)
     db.execute("DROP VIEW results")
     db.execute('ALTER TABLE rows DROP COLUMN "ringing"')
+    db.execute('ALTER TABLE tasks DROP COLUMN "cpu_s"')
     db.close()
-    db = SweepDatabase(tmp_path)  # reopened by a shref that knows "ringing"
+    db = SweepDatabase(tmp_path)  # reopened by a shref that knows "ringing" and "cpu_s"
     assert "ringing" in {r[1] for r in db.execute("PRAGMA table_info(rows)")}
+    assert "cpu_s" in {r[1] for r in db.execute("PRAGMA table_info(tasks)")}
     assert "ringing" in {r[1] for r in db.execute("PRAGMA table_info(results)")}
 
 

@@ -30,6 +30,7 @@ import pytest
 from shref.measure import measure
 from shref.measure.names import METRICS, metric_value
 from shref.sweep import SweepDatabase, run_sweep
+from shref.sweep.task import cpu_count
 
 from .conftest import SCENES, lobe_maps, tiny_settings
 
@@ -178,7 +179,9 @@ def test_ctrl_c_and_kill_9_of_the_client_lose_nothing(dask_cluster, tmp_path):
     assert {t["task_key"] for t in after_int} <= {t["task_key"] for t in after_kill}
     assert db.runs()[-1]["status"] == "running"  # it never finished
     assert len(after_kill) < planned
-    workers = {t["pid"] for t in after_kill if t["run_id"] == db.runs()[-1]["run_id"]}
+    killed_run = [t for t in after_kill if t["run_id"] == db.runs()[-1]["run_id"]]
+    assert {t["drjit_threads"] for t in killed_run} == {max(1, cpu_count() // 2)}  # local:2
+    workers = {t["pid"] for t in killed_run}
     deadline = time.monotonic() + 30
     while any(_alive(p) for p in workers) and time.monotonic() < deadline:
         time.sleep(0.2)
