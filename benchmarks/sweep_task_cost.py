@@ -104,7 +104,8 @@ def main() -> int:
             rows.append({"map": f"{width}x{height}", "file_mib": path.stat().st_size / 2**20,
                          "write_s": written, "status": r["status"], "rows": r["rows"],
                          **{k: r["timing"].get(k) for k in
-                            ("hash_s", "project_s", "render_s", "metrics_s", "task_s")},
+                            ("hash_s", "project_s", "render_s", "metrics_s", "task_s",
+                             "cpu_s")},
                          "peak_rss_mib": r["peak_rss_mib"], "load_average": load})
             path.unlink()
             print(json.dumps(rows[-1]), flush=True)
@@ -118,7 +119,7 @@ def main() -> int:
     stem = "task_cost" if args.scene == "sphere" else f"task_cost_{args.scene}"
     (out / f"{stem}.json").write_text(json.dumps(doc, indent=1) + "\n")
     cols = ["map", "file_mib", "hash_s", "project_s", "render_s", "metrics_s", "task_s",
-            "peak_rss_mib", "load_average"]
+            "cpu_s", "peak_rss_mib", "load_average"]
     lines = [f"# One sweep task by map size ({doc['started_utc']}, {doc['settings']}, "
              "Dr.Jit 1 thread, fresh process)", "", "| " + " | ".join(cols) + " |",
              "|" + "---|" * len(cols)]

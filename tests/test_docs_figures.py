@@ -22,7 +22,8 @@ SCRIPT = REPO / "tools" / "fill_docs.py"
 #: everything the script reads, relative to the root
 SOURCES = ["README.md", "docs", "reports/bench/bench.json",
            "reports/sphere-sunsky/metrics.json", "reports/sphere-sunsky/index.html",
-           "tests/hardening/corpus", "shref/limits.py"]
+           "tests/hardening/corpus", "shref/limits.py", "reports/bench-sweep/bench.json",
+           "reports/sweep-task-cost", "reports/sweep-client-cost"]
 
 
 def _run(root: Path, *args: str) -> subprocess.CompletedProcess:

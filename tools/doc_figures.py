@@ -9,7 +9,12 @@ Used by ``tools/fill_docs.py``. Sources, relative to the repository root:
   recommendation's ``status``/``judged_by``, which later versions added);
 * ``tests/hardening/corpus/``: the regression inputs (counted);
 * ``shref/limits.py``: the resource limits (its ``LIMITS`` literal, read without
-  importing shref).
+  importing shref);
+* ``reports/bench-sweep/bench.json``: the committed ``shref bench --case
+  sweep_throughput`` run, ``reports/sweep-task-cost/task_cost*.json`` and
+  ``reports/sweep-client-cost/client_cost.json`` (``benchmarks/sweep_task_cost.py``,
+  ``benchmarks/sweep_client_cost.py``): the figures and the projection of
+  ``docs/scaling.md``.
 
 Every block says which run or file it comes from. Standard library only.
 """
@@ -28,6 +33,9 @@ BENCH_JSON = "reports/bench/bench.json"
 REPORT_DIR = "reports/sphere-sunsky"
 CORPUS = "tests/hardening/corpus"
 LIMITS_PY = "shref/limits.py"
+SWEEP_BENCH_JSON = "reports/bench-sweep/bench.json"
+TASK_COST_DIR = "reports/sweep-task-cost"
+CLIENT_COST_JSON = "reports/sweep-client-cost/client_cost.json"
 
 
 class SourceError(Exception):
@@ -62,6 +70,22 @@ class Sources:
     def report(self) -> dict:
         """``reports/sphere-sunsky/metrics.json``."""
         return self._json(f"{REPORT_DIR}/metrics.json", "format", "shref.metrics/")
+
+    @property
+    def sweep_bench(self) -> dict:
+        """``reports/bench-sweep/bench.json``."""
+        return self._json(SWEEP_BENCH_JSON, "schema", "shref-bench/1")
+
+    def task_cost(self, scene: str = "sphere") -> dict:
+        """``reports/sweep-task-cost/task_cost[_SCENE].json``."""
+        name = "task_cost" if scene == "sphere" else f"task_cost_{scene}"
+        return self._json(f"{TASK_COST_DIR}/{name}.json", "script",
+                          "benchmarks/sweep_task_cost.py")
+
+    @property
+    def client_cost(self) -> dict:
+        """``reports/sweep-client-cost/client_cost.json``."""
+        return self._json(CLIENT_COST_JSON, "script", "benchmarks/sweep_client_cost.py")
 
     def file_bytes(self, rel: str) -> int:
         """Size of a committed file."""
@@ -610,6 +634,217 @@ def limits_table(src: Sources) -> str:
             + _table(["limit", "environment variable", "default", "counts"], rows))
 
 
+# ------------------------------------------------------------------------- sweeps
+
+#: the projection of docs/scaling.md: maps, scenes, worker counts, an example node, a price
+PROJECTION_MAPS = 10_000
+PROJECTION_SCENES = ("sphere", "occlusion", "torus")
+NODE_CORES, NODE_GIB = 16, 64
+PROJECTION_NODES = (4, 16, 64)
+#: an assumed price of one core-hour (USD), stated beside every cost it gives
+CORE_HOUR_USD = 0.05
+#: GPU render speed over one CPU core: not measured here (no GPU), scenarios only
+GPU_SPEEDUPS = (10, 30)
+
+
+def _sweep_case(src: Sources) -> dict:
+    case = src.sweep_bench["cases"].get("sweep_throughput")
+    if case is None or case.get("status") != "ok":
+        raise SourceError(f"{SWEEP_BENCH_JSON}: case sweep_throughput did not run")
+    return case
+
+
+def _sweep_rows(src: Sources) -> dict[str, dict]:
+    return {r["mode"]: r for r in _sweep_case(src)["rows"]}
+
+
+def _cost_rows(src: Sources, scene: str = "sphere") -> dict[str, dict]:
+    return {r["map"]: r for r in src.task_cost(scene)["rows"] if "skipped" not in r}
+
+
+def _cpu(row: dict) -> float:
+    """Core-seconds of a task: its CPU time where recorded, else its wall time (1 thread)."""
+    return row.get("cpu_s") or row["task_s"]
+
+
+def _duration(seconds: float) -> str:
+    if seconds >= 2 * 3600:
+        return f"{seconds / 3600:.1f} h"
+    if seconds >= 120:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds:.0f} s"
+
+
+def _sweep_run_line(src: Sources) -> str:
+    b = src.sweep_bench
+    m = b["machine"]
+    return (f"{_utc(b['started_utc'])}, {m['cpu_model']}, {m['cpu_count']} cores, "
+            f"`{m['variant']}`; load average {m['load_average'][0]:.2f} at start, "
+            f"{m['load_average_end'][0]:.2f} at end")
+
+
+def sweep_throughput(src: Sources) -> str:
+    """docs/scaling.md: the committed sweep_throughput run."""
+    case = _sweep_case(src)
+    p = case["parameters"]
+    rows = _sweep_rows(src)
+    body = []
+    for mode, r in rows.items():
+        body.append([f"`{mode}`", str(r["drjit_threads"]), str(r["workers"]),
+                     f"{r['command_wall_s']:.0f} s", f"{r['tasks_per_minute']:.2f}",
+                     f"{r['task_s_mean']:.1f} s ({r['task_s_sphere']:.1f} / "
+                     f"{r['task_s_occlusion']:.1f})",
+                     f"{r['cpu_s_per_task']:.1f} s", f"{r['cores_used']:.2f}",
+                     f"{r['cores_busy_with_other_work']:.2f}",
+                     f"{r['dispatch_gap_ms']:.1f} ms", f"{100 * r['overhead_fraction']:.2f} %",
+                     f"{r['peak_rss_mib'] / 1024:.2f} GiB"])
+    local = rows["local"]
+    ratios = _and([f"{r['throughput_ratio_command']:.2f}× against `{mode}`"
+                   for mode, r in rows.items() if mode != "local"])
+    targets = "; ".join(f"{t['target']}: {'met' if t['met'] else 'not met'}"
+                        + (f" ({t['value']:.3g})" if isinstance(t["value"], float) else "")
+                        for t in case["targets"])
+    return (
+        f"Committed run `reports/bench-sweep/` ({_sweep_run_line(src)}): "
+        f"{len(p['maps'])} maps × {len(p['scenes'])} scenes "
+        f"({', '.join(p['scenes'])}) = {local['tasks']} tasks at the default settings, each "
+        "mode one `shref sweep` process with an empty render cache:\n\n"
+        + _table(["mode", "Dr.Jit threads", "workers", "wall", "tasks / min",
+                  "task time (sphere / occlusion)", "CPU per task", "cores used",
+                  "cores others used", "gap between tasks", "overhead per task",
+                  "peak memory"], body)
+        + f"\n\n`local`'s throughput: {ratios}. Targets: {targets}. "
+        f"{case['notes'][-1][0].upper()}{case['notes'][-1][1:]}.")
+
+
+def _projection(src: Sources) -> tuple[list[dict], float, dict]:
+    """Per map size: core-seconds of a map's 3 tasks, memory; and the concurrency factor."""
+    sphere = _cost_rows(src)
+    base = {scene: _cpu(_cost_rows(src, scene)["1024x512"]) for scene in PROJECTION_SCENES}
+    rows = _sweep_rows(src)
+    kappa = rows["local"]["cpu_s_per_task"] / rows.get(
+        "serial_1_thread", rows["serial"])["cpu_s_per_task"]
+    out = []
+    for size, r in sphere.items():
+        extra = _cpu(r) - base["sphere"]  # what the larger map adds, per task
+        core_s = sum(base.values()) + len(PROJECTION_SCENES) * extra
+        out.append({"size": size, "core_s": core_s, "peak_gib": r["peak_rss_mib"] / 1024,
+                    "task_s": r["task_s"], "render_s": r["render_s"]})
+    return out, kappa, base
+
+
+def sweep_task_cost(src: Sources) -> str:
+    """docs/scaling.md: one task by map size, and the three scenes at 1K."""
+    doc = src.task_cost()
+    body = [[r["map"], f"{r['file_mib']:.0f} MiB", f"{r['hash_s']:.2f} s",
+             f"{r['project_s']:.2f} s", f"{r['render_s']:.1f} s", f"{r['metrics_s']:.2f} s",
+             f"{r['task_s']:.1f} s", f"{_cpu(r):.1f} s", f"{r['peak_rss_mib'] / 1024:.2f} GiB"]
+            for r in _cost_rows(src).values()]
+    _, _, base = _projection(src)
+    scenes = _and([f"{scene} {seconds:.1f} s" for scene, seconds in base.items()])
+    return (f"Committed run `reports/sweep-task-cost/` ({_utc(doc['started_utc'])}, "
+            f"`benchmarks/sweep_task_cost.py`: {doc['settings']}, Dr.Jit 1 thread, a fresh "
+            "process per task, synthetic float32 OpenEXR maps):\n\n"
+            + _table(["map", "file", "hash", "read + project", "render (scene load + 2 "
+                      "seeds)", "metrics", "task", "CPU", "peak memory"], body)
+            + f"\n\nOne core's CPU per task at 1K by scene: {scenes}.")
+
+
+def sweep_client(src: Sources) -> str:
+    """docs/scaling.md: what the client and the database cost per task."""
+    c = src.client_cost
+    local = _sweep_rows(src)["local"]
+    feed = local["task_s_mean"] / (c["client_ms_per_task"] / 1e3)
+    return (f"The client commits a task (its {c['rows_per_task']} rows, its floors and the "
+            f"run's counts, one fsync'ed transaction) in {c['client_ms_per_task']:.1f} ms "
+            f"on average (median {c['record_ms_median']:.1f} ms, 95th percentile "
+            f"{c['record_ms_p95']:.1f} ms; `benchmarks/sweep_client_cost.py`, "
+            f"{c['tasks']:,} tasks, {_utc(c['started_utc'])}); a database holds "
+            f"{c['database_kib_per_task']:.0f} KiB per task at the default orders; a resumed "
+            f"run reads what is done for {c['tasks']:,} tasks in "
+            f"{1e3 * c['known_s_for_all_tasks']:.0f} ms, and the summary of {c['tasks']:,} "
+            f"tasks takes {c['summary_s_for_all_tasks']:.1f} s. At the mean task time of the "
+            f"`local` run ({local['task_s_mean']:.1f} s) one client keeps up with about "
+            f"{feed:,.0f} workers.")
+
+
+def sweep_projection(src: Sources) -> str:
+    """docs/scaling.md: 10,000 maps × 3 scenes, from the measured figures."""
+    sizes, kappa, _ = _projection(src)
+    local = _sweep_rows(src)["local"]
+    c = src.client_cost
+    tasks = PROJECTION_MAPS * len(PROJECTION_SCENES)
+    body = []
+    for z in sizes:
+        core_h = PROJECTION_MAPS * z["core_s"] * kappa / 3600
+        per_node = min(NODE_CORES, int(0.95 * NODE_GIB / z["peak_gib"]))
+        walls = [_duration(core_h * 3600 / (n * per_node) + z["task_s"]
+                           + local["startup_and_teardown_s"]) for n in PROJECTION_NODES]
+        paid = core_h * NODE_CORES / per_node
+        body.append([z["size"], f"{z['core_s']:.0f} s", f"{core_h:,.0f}",
+                     f"{z['peak_gib']:.1f} GiB", str(per_node), *walls,
+                     f"{paid:,.0f} (${paid * CORE_HOUR_USD:,.0f})"])
+    storage = (f"{tasks * c['database_kib_per_task'] / 2**20:.1f} GiB of database and "
+               f"{tasks * local['render_cache_mib_per_task'] / 2**10:,.0f} GiB of render "
+               "cache (none with `--no-cache`)")
+    return (
+        f"{PROJECTION_MAPS:,} maps × {len(PROJECTION_SCENES)} scenes "
+        f"({', '.join(PROJECTION_SCENES)}) = {tasks:,} tasks at the default settings, "
+        f"CPU workers (one core each, `llvm_ad_rgb`), nodes of {NODE_CORES} cores and "
+        f"{NODE_GIB} GiB (an example size), {kappa:.2f}× the one-process CPU per task "
+        "(the measured cost of running tasks side by side, `local` against "
+        "`serial_1_thread` above):\n\n"
+        + _table(["map size", "core-s per map (3 scenes)", "core-hours",
+                  "memory per worker", "workers per node",
+                  *[f"wall, {n} nodes" for n in PROJECTION_NODES],
+                  f"core-hours paid (at ${CORE_HOUR_USD:.2f})"], body)
+        + f"\n\nStorage for the {tasks:,} tasks: {storage}.")
+
+
+def _compared(src: Sources) -> tuple[int, int]:
+    """(rows compared, rows different) between the serial and local databases."""
+    case = _sweep_case(src)
+    for note in case["notes"]:
+        m = re.match(r"metrics: (\d+) rows .*?, (\d+) differ", note)
+        if m:
+            return int(m[1]), int(m[2])
+    raise SourceError(f"{SWEEP_BENCH_JSON}: sweep_throughput has no 'metrics:' note")
+
+
+def sweep_readme(src: Sources) -> str:
+    """README.md: the sweep throughput in one sentence."""
+    rows = _sweep_rows(src)
+    local = rows["local"]
+    against = _and([f"{r['throughput_ratio_command']:.2f}× the throughput of one process "
+                    f"on {r['drjit_threads']} Dr.Jit thread{'s' if r['drjit_threads'] > 1 else ''}"
+                    for mode, r in rows.items() if mode != "local"])
+    compared, different = _compared(src)
+    return (f"Library sweeps (`shref sweep`; committed run [reports/bench-sweep/]"
+            f"(reports/bench-sweep/), {_sweep_run_line(src)}): over the 1k maps of "
+            f"`../shared/data` on two scenes, `--scheduler local` reaches {against}, with "
+            f"{100 * local['overhead_fraction']:.2f} % scheduler overhead per task; "
+            f"{different} of {compared} rows of metrics differ between the ways. Costs per "
+            "task by map size and the plan for 10,000 maps: [docs/scaling.md]"
+            "(docs/scaling.md).")
+
+
+def sweep_gpu(src: Sources) -> str:
+    """docs/scaling.md: GPU scenarios on the measured split of a task."""
+    sizes, _, _ = _projection(src)
+    body = []
+    for z in sizes:
+        cpu_part = z["task_s"] - z["render_s"]
+        row = [z["size"], f"{z['render_s']:.1f} s", f"{cpu_part:.1f} s"]
+        for s in GPU_SPEEDUPS:
+            gpu = z["render_s"] / s
+            row += [f"{cpu_part + gpu:.1f} s", f"{cpu_part / gpu:.0f}"]
+        body.append(row)
+    header = ["map size", "render on one core", "rest of the task (CPU)"]
+    for s in GPU_SPEEDUPS:
+        header += [f"task at S = {s}", f"cores to keep a GPU busy at S = {s}"]
+    return _table(header, body)
+
+
 #: block name (the marker's NAME) -> generator
 BLOCKS: dict[str, Callable[[Sources], str]] = {
     "bench-readme": bench_readme,
@@ -620,4 +855,10 @@ BLOCKS: dict[str, Callable[[Sources], str]] = {
     "report-findings": report_findings,
     "hardening-corpus": hardening_corpus,
     "limits-table": limits_table,
+    "sweep-throughput": sweep_throughput,
+    "sweep-task-cost": sweep_task_cost,
+    "sweep-client": sweep_client,
+    "sweep-projection": sweep_projection,
+    "sweep-gpu": sweep_gpu,
+    "sweep-readme": sweep_readme,
 }

@@ -13,9 +13,14 @@ finishes. Modules, by job:
 * :mod:`.scheduler`: ``local``, ``local:N``, ``tcp://HOST:PORT`` (Dask) and ``serial``;
 * :mod:`.runner`: :func:`run_sweep` (resume, retries, the writer lock);
 * :mod:`.progress`: the live bar;
-* :mod:`.summary`: per-map recommendations and the library plots (HTML + Markdown);
+* :mod:`.summary`: per-map recommendations (:mod:`.summary_plots`, :mod:`.summary_render`:
+  the library plots, HTML + Markdown);
 * :mod:`.library`: a metric over a library from a database, for gates;
-* :mod:`.export`: Parquet and CSV.
+* :mod:`.export`: Parquet and CSV;
+* :mod:`.analysis`: what a run cost (per task, scheduler gaps) and whether two sweeps
+  computed the same numbers (``shref bench`` case ``sweep_throughput``).
+
+Guides: ``docs/sweep.md`` (use, database, cluster), ``docs/scaling.md`` (costs).
 """
 
 from .database import DATABASE_NAME, SweepDatabase

@@ -6,7 +6,8 @@ which content hashes of that map are already finished under the task's settings 
 (:meth:`~shref.sweep.database.SweepDatabase.known`); the worker hashes the map and skips
 a known content, so a re-run of the same command measures only what is new, changed,
 or failed with retries left. Tasks likely to be skipped are submitted first (they clear
-in milliseconds).
+in milliseconds), then the others by the size of their map files, largest first (the
+longest tasks start early instead of running alone at the end).
 
 As each task returns, the client (the only writer) commits it in one transaction; a
 failed attempt is committed too, then retried (up to ``retries`` more attempts; bad
@@ -35,7 +36,7 @@ from pathlib import Path
 from ..errors import ShrefInputError
 from ..measure.settings import RunSettings
 from .database import SweepDatabase
-from .maps import expand_maps, map_content_hash
+from .maps import expand_maps, map_content_hash, map_files
 from .progress import SweepProgress, format_duration
 from .scheduler import Executor, SchedulerSpec, open_executor, parse_scheduler
 from .task import SweepTask, TaskResult, settings_key
@@ -197,7 +198,10 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
                  for key in {t.settings_key for t in tasks}}
         tasks = [dataclasses.replace(t, known=tuple(known[t.settings_key].get(t.map, ())))
                  for t in tasks]
-        tasks.sort(key=lambda t: not t.known)  # likely skips first (stable otherwise)
+        sizes = {m: _map_bytes(m) for m in maps}
+        # likely skips first (they clear at once), then the largest maps (the longest
+        # tasks: started early, they do not leave the other workers idle at the end)
+        tasks.sort(key=lambda t: (bool(not t.known), -sizes[t.map]))
         likely_new = sum(1 for t in tasks if not t.known)
         with open_executor(spec, variant=variant, drjit_threads=drjit_threads,
                            dashboard_address=dashboard_address,
@@ -251,6 +255,15 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
 
         outcome.summary = write_summary(out)
     return outcome
+
+
+def _map_bytes(spec: str) -> int:
+    """Bytes of a map's files as the client sees them (0 where it cannot: built-ins, a
+    cluster's file system); only orders the tasks."""
+    try:
+        return sum(p.stat().st_size for p in map_files(spec))
+    except (OSError, ShrefInputError):
+        return 0
 
 
 def _utc() -> str:
