@@ -3,8 +3,9 @@
 Stages, lowest first (a module may import its own stage and the ones below):
 
     errors, _version, _atomic, _backend  ->  registry, limits, io, _parse  ->  envmap  ->  sh
-    ->  conventions  ->  export  ->  reference  ->  measure  ->  report  ->  sweep
-    ->  decide  ->  bench  ->  cli
+    ->  models  ->  conventions  ->  export  ->  reference  ->  occlusion  ->  measure
+    ->  report  ->  sweep  ->  decide
+    ->  bench  ->  cli
 
 Every import counts, at module level or inside a function (a deferred import is still a
 dependency), and so does importing the package root ``shref`` (the public facade, which
@@ -26,9 +27,11 @@ STAGES = [
     ("inputs", ["registry", "limits", "io", "_parse"]),
     ("envmap", ["envmap"]),
     ("sh", ["sh"]),
+    ("models", ["models"]),
     ("conventions", ["conventions"]),
     ("export", ["export"]),
     ("reference", ["reference"]),
+    ("occlusion", ["occlusion"]),
     ("measure", ["measure"]),
     ("report", ["report"]),
     ("sweep", ["sweep"]),

@@ -16,10 +16,12 @@ __all__ = ["main", "COMMANDS"]
 #: subcommand name -> module (relative to shref.cli)
 COMMANDS = {
     "project": ".project",
+    "fit": ".fit",
     "export": ".export",
     "import": ".import_",
     "diagnose": ".diagnose",
     "render": ".render",
+    "transfer": ".transfer",
     "report": ".report",
     "recommend": ".recommend",
     "gate": ".gate",

@@ -12,12 +12,26 @@ Format (all keys of a ``[[check]]`` may also be set once in ``[defaults]``)::
     envmap = "builtin:sunsky" # file or builtin:NAME
     order = 2
     metric = "rel_rmse"       # see METRICS
-    reference = "unshadowed"  # "unshadowed" (SH truncation) or "shadowed" (what users see)
+    reference = "unshadowed"  # "unshadowed" (SH truncation), "shadowed" (what users see),
+                              # "gi" (what users see with interreflections)
+    occlusion = "ao"          # optional: judge SH with an occlusion treatment (ao,
+                              # bent-normal, cone, prt-shadowed, prt-interreflected)
     threshold = 0.05          # pass when the measured value <= threshold
     window = "hann"           # optional window against ringing
     coefficients = "their.json"   # optional: check someone else's bake instead of shref's
     convention = "threejs"        # the convention of `coefficients` (default "shref")
     baseline_margin = 0.001   # optional: also fail when value > baseline value + margin
+
+    [[check]]                 # a lighting model instead of an SH order (shref.models)
+    name = "sunsky, ZH3"
+    envmap = "builtin:sunsky"
+    model = "zh3"             # any model spec: "sg?lobes=12&fit=nnls", "ambient-cube", ...
+    metric = "rel_rmse"
+    threshold = 0.08
+    coefficients = "bake.json"    # optional: a third party's bake of that model, in
+                                  # shref's model file format (shref fit ... -o bake.json)
+
+A check gives ``order`` (an SH order) or ``model`` (a lighting model spec), not both.
 
 Library checks judge every map of a library at once and fail when any map (or more than
 ``max_fraction`` of them) exceeds the threshold, naming the offending maps:
@@ -26,9 +40,8 @@ Library checks judge every map of a library at once and fail when any map (or mo
     name = "library, SH order 2"
     sweep = "nightly/"        # a sweep folder (or its sweep.sqlite): values from the database
     scene = "occlusion"
-    order = 2                 # or prediction = "sh:2+hann" (any prediction key)
-    model = "sh"              # optional selectors of the prediction (sweep checks only)
-    treatment = "none"
+    order = 2                 # or model = "zh3", or prediction = "sh:2+hann" (any key)
+    occlusion = "ao"          # optional, as for one map
     metric = "rel_rmse"
     threshold = 0.05
     max_fraction = 0.02       # optional: fail only when more than 2 % of the maps exceed
@@ -58,6 +71,7 @@ from .._parse import parse_resolution
 from ..errors import ShrefInputError, UnknownNameError
 from ..io import parse_toml, read_text_file
 from ..measure.names import METRICS
+from ..models.catalog import canonical_model_spec
 from ..reference.result import REFERENCES as _REFERENCES
 from ..registry import Registry
 
@@ -72,8 +86,10 @@ CHECK_KEYS: dict[str, tuple[tuple[type, ...], str]] = {
     "scene": ((str,), "built-in scene name or Mitsuba XML path"),
     "envmap": ((str,), "environment map file or builtin:NAME"),
     "order": ((int,), "SH order"),
+    "model": ((str,), "lighting model spec (shref.models), instead of an order"),
     "metric": ((str,), "metric name"),
-    "reference": ((str,), "unshadowed or shadowed"),
+    "reference": ((str,), "unshadowed, shadowed or gi"),
+    "occlusion": ((str,), "occlusion treatment (shref.occlusion.TREATMENTS) or none"),
     "threshold": ((int, float), "largest accepted value"),
     "window": ((str,), "window name"),
     "coefficients": ((str,), "coefficients file to check instead of shref's projection"),
@@ -83,13 +99,11 @@ CHECK_KEYS: dict[str, tuple[tuple[type, ...], str]] = {
     "resolution": ((str,), "WxH"),
     "sweep": ((str,), "sweep folder or database to read a library's values from"),
     "max_fraction": ((int, float), "largest share of a library's maps allowed to exceed"),
-    "model": ((str,), "model of the prediction (sweep checks)"),
-    "treatment": ((str,), "occlusion treatment of the prediction (sweep checks)"),
     "prediction": ((str,), "prediction key, instead of model/order/window (sweep checks)"),
 }
 _REQUIRED = ("metric", "threshold")
 #: keys only a check over a sweep database may set
-_SWEEP_ONLY = ("model", "treatment", "prediction")
+_SWEEP_ONLY = ("prediction",)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,13 +121,13 @@ class GateCheck:
     coefficients: str | None = None
     convention: str = "shref"
     baseline_margin: float | None = None
+    occlusion: str = "none"
     spp: int = 64
     resolution: tuple[int, int] = (96, 96)
     line: int = 0
+    model: str | None = None
     sweep: str | None = None
     max_fraction: float | None = None
-    model: str = "sh"
-    treatment: str = "none"
     prediction: str | None = None
     #: ``"sweep"`` (values from a sweep database), ``"folder"`` (every map of a folder
     #: measured) or None (one map)
@@ -204,14 +218,30 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
         missing = [k for k in _REQUIRED if k not in merged]
         if "envmap" not in merged and "sweep" not in merged:
             missing.insert(0, "envmap")
-        if "order" not in merged and "prediction" not in merged:
-            missing.insert(1 if "envmap" in missing else 0, "order")
         if missing:
             raise ShrefInputError(f"{where(index, None)}: missing key(s) {missing}", p)
         _check_library_keys(merged, lambda key, i=index: where(i, key), p)
+        if "prediction" not in merged and ("order" in merged) == ("model" in merged):
+            raise ShrefInputError(f"{where(index, None)}: give 'order' (an SH order) or "
+                                  "'model' (a lighting model spec), exactly one", p)
+        model = merged.get("model")
+        if model is not None:
+            try:
+                model = canonical_model_spec(model)
+            except ShrefInputError as exc:
+                raise ShrefInputError(f"{where(index, 'model')}: {exc.problem}", p) from None
+            if merged.get("window") is not None:
+                raise ShrefInputError(f"{where(index, 'window')}: a window applies to SH "
+                                      "orders; give it in the model spec (sh?order=2&"
+                                      "window=hann)", p)
+            if merged.get("convention", "shref") != "shref":
+                raise ShrefInputError(f"{where(index, 'convention')}: a model bake is read "
+                                      "in shref's model file format; conventions apply to "
+                                      "SH coefficients", p)
+        what = (f"order {merged['order']}" if "order" in merged
+                else model if model is not None else merged["prediction"])
         name = merged.get("name") or (
-            f"check {index + 1}: {merged.get('envmap') or merged['sweep']} "
-            f"{merged['order'] if 'order' in merged else merged['prediction']}")
+            f"check {index + 1}: {merged.get('envmap') or merged['sweep']} {what}")
         if name in names:
             raise ShrefInputError(f"{where(index, 'name')}: duplicate check name {name!r}", p)
         names.add(name)
@@ -245,6 +275,7 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             scene=resolve(merged.get("scene", "sphere")),
             envmap=envmap or "",
             order=merged.get("order"),
+            model=model,
             metric=merged["metric"],
             threshold=float(merged["threshold"]),
             reference=merged.get("reference", "unshadowed"),
@@ -253,6 +284,7 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             convention=merged.get("convention", "shref"),
             baseline_margin=None if merged.get("baseline_margin") is None
             else float(merged["baseline_margin"]),
+            occlusion=merged.get("occlusion", "none"),
             spp=merged.get("spp", 64),
             resolution=(96, 96) if resolution is None
             else _parse_resolution(resolution, where(index, "resolution"), p),
@@ -260,8 +292,6 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             sweep=sweep,
             max_fraction=None if merged.get("max_fraction") is None
             else float(merged["max_fraction"]),
-            model=merged.get("model", "sh"),
-            treatment=merged.get("treatment", "none"),
             prediction=merged.get("prediction"),
             library=library,
             given=frozenset(merged),
@@ -281,10 +311,11 @@ def _check_library_keys(merged: dict, where, path) -> None:
         for key in _SWEEP_ONLY:
             if key in merged:
                 raise ShrefInputError(f"{where(key)}: only a check with sweep = ... selects "
-                                      "predictions by model, treatment or key", path)
-    if "prediction" in merged and ("order" in merged or "window" in merged):
+                                      "a prediction by its key", path)
+    if "prediction" in merged and any(k in merged for k in ("order", "model", "window",
+                                                            "occlusion")):
         raise ShrefInputError(f"{where('prediction')}: give either prediction or "
-                              "order/window, not both", path)
+                              "order/model/window/occlusion (the key names them), not both", path)
     fraction = merged.get("max_fraction")
     if fraction is not None and not 0 <= fraction <= 1:
         raise ShrefInputError(f"{where('max_fraction')}: must be in [0, 1], got {fraction!r}",
@@ -308,5 +339,9 @@ def _check_value(key: str, value: Any, where: str, path) -> None:
             REFERENCES.validate(value)
         if key == "metric":
             METRICS.validate(value)
+        if key == "occlusion" and value != "none":
+            from ..occlusion import TREATMENTS
+
+            TREATMENTS.validate(value)
     except UnknownNameError as exc:
         raise ShrefInputError(f"{where}: {exc.problem}", path) from None

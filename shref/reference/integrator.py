@@ -7,7 +7,11 @@ sample (so every channel sees identical pixel filtering and footprint):
     Direct illumination of the white diffuse surface by the environment, occlusion
     included: an unbiased estimate of E_shadowed(n)/π. Sample consumption and arithmetic
     are those of Mitsuba's ``direct`` integrator (one emitter sample, one BSDF sample,
-    power-heuristic MIS): with the same seed both give the same image (see the tests).
+    power-heuristic MIS): with the same seed both give the same image (see the tests),
+    except that an emitter sample's visibility is an unbounded ray towards the
+    environment, where ``direct`` tests a segment two bounding-sphere radii long (too
+    short when the scene's bounding box misses shapes, as Mitsuba 3.9.1's does for
+    merged rectangles).
 ``unshadowed.R/G/B``
     The same two samples and weights without any visibility test, with the clamped
     cosine taken at the shading normal directly (no one-sided BSDF test on the camera
@@ -18,6 +22,16 @@ sample (so every channel sees identical pixel filtering and footprint):
     the per-pixel sample variance (m2 - m1²) and so the standard error of each pixel.
 ``normal.X/Y/Z``
     The shading normal (Mitsuba world frame).
+``ao.Y``, ``bent_occluded.X/Y/Z``
+    Ambient occlusion from the BSDF-sampled direction d (cosine-distributed about the
+    camera-side normal n, whose visibility the shadowed estimate traces anyway): per
+    sample 1 - O and O d with O = 1 when d is blocked. Their pixel means are the
+    cosine-weighted visibility AO = (1/π) ∫ V(ω) max(0, n·ω) dω and the occluded part of
+    the cosine-weighted mean direction, (1/π) ∫ (1 - V) ω max(0, n·ω) dω, so the bent
+    normal is normalize((2/3) n̄ - bent_occluded) (n̄ the mean normal; (1/π)∫ ω cos dω =
+    (2/3) n): written as 1 - O and O d (control variates), both are *exactly* the
+    unoccluded values (1 and 0) on a surface no sampled ray leaves blocked (a convex
+    object), not merely in expectation.
 ``basis.0000`` ... ``basis.<K-1>``, K = (L+1)² for ``basis_order`` L
     The real SH basis Y_k (:func:`shref.sh.basis.real_sh_drjit`, index k = l(l+1)+m) at
     the shading normal in shref's identity frame (the basis evaluated at the Mitsuba
@@ -65,6 +79,7 @@ def channel_layout(basis_order: int) -> list[str]:
     for group in ("unshadowed", "shadowed_m2", "unshadowed_m2"):
         names += [f"{group}.{c}" for c in "RGB"]
     names += [f"normal.{c}" for c in "XYZ"]
+    names += ["ao.Y"] + [f"bent_occluded.{c}" for c in "XYZ"]
     return names + basis_channel_names(basis_order)
 
 
@@ -116,7 +131,12 @@ def _define_class():
             active_e = valid & (ds.pdf != 0.0)
             wo = si.to_local(ds.d)
             bsdf_val, bsdf_pdf = bsdf.eval_pdf(ctx, si, wo, active_e)
-            visible = ~scene.ray_test(si.spawn_ray_to(ds.p), active_e)
+            # Visibility of the environment (at infinity): an unbounded ray along ds.d.
+            # `direct` tests the segment to ds.p, 2 radii of the scene's bounding sphere
+            # away, and Mitsuba 3.9.1's scene bounding box can miss shapes it merged (the
+            # two rectangles of the built-in `occlusion` scene, whose emitter samples then
+            # see through the back wall; tests/reference/test_integrator.py).
+            visible = ~scene.ray_test(si.spawn_ray(ds.d), active_e)
             mis_e = dr.select(ds.delta, 1.0, _mis_power(ds.pdf, bsdf_pdf))
             shadowed_e = dr.select(active_e & visible, mis_e * bsdf_val * emitter_weight, 0.0)
             cos_e = dr.maximum(dr.dot(n, ds.d), 0.0)
@@ -144,6 +164,7 @@ def _define_class():
             radiance = env.eval(si_env, active_b)
             emitter_pdf = scene.pdf_emitter_direction(si, ds_b, active_b)
             missed = ~scene.ray_test(si.spawn_ray(d), active_b)
+            occluded = dr.select(active_b & ~missed, 1.0, 0.0)
             shadowed_b = dr.select(active_b & missed & (bs.pdf > 0.0) & dr.any(bs_weight != 0.0),
                                    bs_weight * radiance * _mis_power(bs.pdf, emitter_pdf), 0.0)
             unshadowed_b = dr.select(active_b, radiance * _mis_power(pdf_u, emitter_pdf), 0.0)
@@ -154,6 +175,8 @@ def _define_class():
             aovs += [shadowed[i] * shadowed[i] for i in range(3)]
             aovs += [unshadowed[i] * unshadowed[i] for i in range(3)]
             aovs += [dr.select(valid, n[i], 0.0) for i in range(3)]
+            aovs += [dr.select(valid, 1.0 - occluded, 0.0)]
+            aovs += [dr.select(valid, occluded * d[i], 0.0) for i in range(3)]
             aovs += [dr.select(valid, v, 0.0) for v in self._basis_channels(n)]
             return shadowed, valid, aovs
 

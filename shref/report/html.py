@@ -5,14 +5,20 @@ from __future__ import annotations
 import base64
 import html
 
+from .images import model_slug
 from .markdown import (
-    METRIC_COLUMNS,
-    PREDICTION_COLUMNS,
+    MODEL_COLUMNS,
     bake_notes,
+    cheapest_text,
+    metric_columns,
     metrics_rows,
-    no_order_reason,
+    model_rows,
+    prediction_columns,
     prediction_rows,
+    recommended_text,
     summarise,
+    treatment_sections,
+    treatment_table,
 )
 
 __all__ = ["render_html"]
@@ -39,6 +45,12 @@ def _img(png: bytes, alt: str, caption: str | None = None, *, pixels: bool = Fal
     return f"<figure>{tag}<figcaption>{html.escape(caption)}</figcaption></figure>"
 
 
+def _bold_answer(text: str) -> str:
+    """'Recommended order: <b>order 2</b>' from :func:`recommended_text` (escaped)."""
+    head, _, answer = text.partition(": ")
+    return f"{html.escape(head)}: <b>{html.escape(answer)}</b>"
+
+
 def render_html(doc: dict, images: dict) -> str:
     """The text of ``index.html``.
 
@@ -49,20 +61,32 @@ def render_html(doc: dict, images: dict) -> str:
     images
         PNG bytes by role: ``envmap``, ``reference_shadowed``, ``reference_unshadowed``,
         ``plot``, ``storage``, and per order L ``sh/L``, ``signed/unshadowed/L``,
-        ``relative/unshadowed/L`` (and ``…/shadowed/L`` when the scene shadows itself).
+        ``relative/unshadowed/L`` (and ``…/shadowed/L`` when the scene shadows itself);
+        per lighting model ``model/SLUG``, ``model_signed/REF/SLUG`` and
+        ``model_relative/REF/SLUG`` (:func:`~shref.report.images.model_images`).
     """
     e = html.escape
     rec = doc["recommendation"]
     title = f"shref accuracy report: {doc['envmap']['name']} on {doc['scene']['name']}"
-    head = "".join(f"<th>{e(t)}</th>" for t in ["order"] + [t for t, _ in METRIC_COLUMNS])
+    head = "".join(f"<th>{e(t)}</th>" for t in ["order"] + [t for t, _ in metric_columns(doc)])
     body_rows = []
     for row in metrics_rows(doc):
         cls = ' class="rec"' if rec["order"] is not None and row[0] == str(rec["order"]) else ""
         body_rows.append(f"<tr{cls}>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
-    rec_text = (f"none within tolerance ({no_order_reason(doc)})"
-                if rec["order"] is None else f"order {rec['order']}")
     phead = "".join(f"<th>{e(t)}</th>" for t in ["prediction"]
-                    + [t for t, _ in PREDICTION_COLUMNS])
+                    + [t for t, _ in prediction_columns(doc)])
+    treatment_html = []
+    for ref, title in treatment_sections(doc):
+        thead, trows = treatment_table(doc, ref)
+        treatment_html.append(
+            f"<h2>{e(title)}</h2><table><thead><tr>"
+            + "".join(f"<th>{e(t)}</th>" for t in thead) + "</tr></thead><tbody>"
+            + "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>"
+                      for row in trows) + "</tbody></table>")
+    extra_refs = [_img(images[role], alt, alt, pixels=True) for role, alt in (
+        ("reference_gi", "reference, gi (interreflections; what users see with GI)"),
+        ("ambient_occlusion", "ambient occlusion (cosine-weighted visibility)"))
+        if role in images]
     prows = "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>"
                     for row in prediction_rows(doc))
     parts = [
@@ -72,15 +96,20 @@ def render_html(doc: dict, images: dict) -> str:
         f"<title>{e(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>{e(title)}</h1>",
         f"<p>{e(summarise(doc))}</p>",
-        f'<div class="rec-box">Recommended order: <b>{e(rec_text)}</b> — metric '
+        f'<div class="rec-box">{_bold_answer(recommended_text(doc))} — metric '
         f"<code>{e(rec['metric'])}</code> against the {e(rec['reference'])} reference, "
-        f"tolerance {rec['tolerance']:g}.</div>",
+        f"tolerance {rec['tolerance']:g}."
+        + (f" Decisions judge against {e(rec['reason'])}." if rec.get("reason") else "")
+        + "<br>Cheapest representation within tolerance (SH orders, lighting models and "
+        f"occlusion treatments, by floats per probe and per vertex): "
+        f"<b>{e(cheapest_text(doc))}</b></div>",
         "<h2>Environment map and reference</h2><div class=\"row\">",
         _img(images["envmap"], "environment map", f"environment map ({doc['envmap']['source']})"),
         _img(images["reference_unshadowed"], "reference, unshadowed",
              "reference, unshadowed (average of two seeds)", pixels=True),
         _img(images["reference_shadowed"], "reference, shadowed",
              "reference, shadowed (what users see)", pixels=True),
+        *extra_refs,
         "</div>",
         "<h2>Error versus order</h2>",
         _img(images["plot"], "error versus order"),
@@ -90,14 +119,36 @@ def render_html(doc: dict, images: dict) -> str:
              "ringed: the Pareto front"),
         "<h2>Metrics</h2>",
         f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body_rows)}</tbody></table>",
+        *treatment_html,
         *[f"<p>{e(note)}</p>" for note in bake_notes(doc)],
         "<p>Plain metrics compare with the average of the two reference seeds and include its "
         "noise; noise-corrected metrics remove it (see docs/report.md for every definition). "
         "Quantity E/π, Mitsuba world frame, linear Rec.709.</p>",
         "<h2>Every prediction</h2>",
         f"<table><thead><tr>{phead}</tr></thead><tbody>{prows}</tbody></table>",
-        "<h2>SH reconstructions and error maps</h2>",
     ]
+    if doc.get("per_model"):
+        mhead = "".join(f"<th>{e(t)}</th>" for t in ["lighting model"]
+                        + [t for t, _ in MODEL_COLUMNS])
+        mrows = "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>"
+                        for row in model_rows(doc))
+        parts += ["<h2>Lighting models</h2>",
+                  f"<table><thead><tr>{mhead}</tr></thead><tbody>{mrows}</tbody></table>",
+                  "<p>Each model is fitted from exact integrals of the map Mitsuba renders and "
+                  "imaged over the reference's own samples (docs/models.md).</p>"]
+        for entry in sorted(doc["per_model"].values(), key=lambda x: (x["floats"], x["spec"])):
+            slug = model_slug(entry["spec"])
+            parts.append(f"<h3>{e(entry['label'])} <code>{e(entry['spec'])}</code>, "
+                         f"{entry['floats']} floats</h3><div class=\"row\">")
+            parts.append(_img(images[f"model/{slug}"], entry["label"],
+                              f"{entry['label']}: reconstruction", pixels=True))
+            for ref in ("unshadowed", "shadowed"):
+                for kind in ("signed", "relative"):
+                    role = f"model_{kind}/{ref}/{slug}"
+                    if role in images:
+                        parts.append(_img(images[role], f"{kind} error vs {ref}, {entry['spec']}"))
+            parts.append("</div>")
+    parts.append("<h2>SH reconstructions and error maps</h2>")
     for L in doc["orders"]:
         parts.append(f"<h3>Order {L}</h3><div class=\"row\">")
         parts.append(_img(images[f"sh/{L}"], f"SH order {L}", f"SH reconstruction, order {L}",

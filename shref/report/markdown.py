@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 __all__ = ["format_corrected", "summarise", "no_order_reason", "metrics_rows", "METRIC_COLUMNS",
-           "prediction_rows", "PREDICTION_COLUMNS",
-           "render_markdown", "bake_notes"]
+           "prediction_rows", "PREDICTION_COLUMNS", "metric_columns", "prediction_columns",
+           "treatment_table", "choice_text", "recommended_text", "model_rows", "MODEL_COLUMNS",
+           "cheapest_text", "render_markdown", "bake_notes"]
 
 #: (column title, function of one order's entry) for the metrics table of both formats.
 METRIC_COLUMNS = (
@@ -45,17 +46,82 @@ PREDICTION_COLUMNS = (
 )
 
 
+def _has_gi(doc: dict) -> bool:
+    return "gi" in doc["noise_floor"]
+
+
+def metric_columns(doc: dict) -> tuple:
+    """:data:`METRIC_COLUMNS`, with the GI reference's column when the report has one."""
+    if not _has_gi(doc):
+        return METRIC_COLUMNS
+    return METRIC_COLUMNS[:2] + (("rel. RMSE (noise-corrected, gi)",
+                                  lambda e: format_corrected(e["gi"]["noise_corrected"])
+                                  if "gi" in e else "—"),
+                                 ) + METRIC_COLUMNS[2:]
+
+
+def prediction_columns(doc: dict) -> tuple:
+    """:data:`PREDICTION_COLUMNS`, with per-vertex floats and the GI column when present."""
+    cols = PREDICTION_COLUMNS
+    if doc.get("treatments"):
+        cols = cols[:1] + (("floats per vertex", lambda p: str(p.get("vertex_floats", 0))),
+                           ) + cols[1:]
+    if _has_gi(doc):
+        at = 4 if doc.get("treatments") else 3
+        cols = cols[:at] + (("rel. RMSE (noise-corrected, gi)",
+                             lambda p: format_corrected(p["metrics"]["gi"]["noise_corrected"])),
+                            ) + cols[at:]
+    return cols
+
+
 def prediction_rows(doc: dict) -> list[list[str]]:
     """Rows (label first) of the table of every prediction, cheapest first per family."""
     ordered = sorted(doc["predictions"], key=lambda p: (p["family"], p["floats"], p["key"]))
-    return [[p["label"]] + [fn(p) for _, fn in PREDICTION_COLUMNS] for p in ordered]
+    cols = prediction_columns(doc)
+    return [[p["label"]] + [fn(p) for _, fn in cols] for p in ordered]
+
+
+#: (column title, function of one per_model entry) for the lighting models table.
+MODEL_COLUMNS = (
+    ("floats", lambda e: str(e["floats"])),
+    ("packed bytes", lambda e: str(e["packed_bytes"])),
+    ("rel. RMSE (noise-corrected, unshadowed)",
+     lambda e: format_corrected(e["metrics"]["unshadowed"]["noise_corrected"])),
+    ("rel. RMSE (noise-corrected, shadowed)",
+     lambda e: format_corrected(e["metrics"]["shadowed"]["noise_corrected"])),
+    ("min / peak", lambda e: _pct(e["metrics"]["unshadowed"]["plain"]["min_value_over_peak"])),
+    ("imaged by", lambda e: e["imaging"]),
+    ("model", lambda e: e["title"]),
+)
+
+
+def model_rows(doc: dict) -> list[list[str]]:
+    """Rows (label first) of the lighting models table, cheapest first."""
+    entries = sorted(doc.get("per_model", {}).values(), key=lambda e: (e["floats"], e["spec"]))
+    return [[f"{e['label']} ({e['spec']})"] + [fn(e) for _, fn in MODEL_COLUMNS]
+            for e in entries]
+
+
+def cheapest_text(doc: dict) -> str:
+    """'zh3 (15 floats) ...': the cheapest prediction of all within the tolerance."""
+    rec = doc["model_recommendation"]
+    if rec["choice"] is None:
+        why = ("no prediction is provably within it" if rec["status"] == "not_met" else
+               "the reference is too noisy to decide: render with more spp")
+        return f"none within tolerance {rec['tolerance']:g} ({why})"
+    label = next((p["label"] for p in doc["predictions"] if p["key"] == rec["choice"]),
+                 rec["choice"])
+    vertex = rec.get("vertex_floats") or 0
+    return (f"{label} ({rec['choice']}, {rec['floats']} floats per probe"
+            + (f" + {vertex} per vertex" if vertex else "") + ")")
 
 
 def metrics_rows(doc: dict) -> list[list[str]]:
     """Rows (order first) of the metrics table; third-party bakes (``--bake``) last."""
-    rows = [[str(L)] + [fn(doc["per_order"][str(L)]) for _, fn in METRIC_COLUMNS]
+    cols = metric_columns(doc)
+    rows = [[str(L)] + [fn(doc["per_order"][str(L)]) for _, fn in cols]
             for L in doc["orders"]]
-    rows += [[b["label"]] + [fn(b["metrics"]) for _, fn in METRIC_COLUMNS]
+    rows += [[b["label"]] + [fn(b["metrics"]) for _, fn in cols]
              for b in doc.get("bakes", [])]
     return rows
 
@@ -64,6 +130,49 @@ def bake_notes(doc: dict) -> list[str]:
     """One sentence per third-party bake: its file, convention and diagnosis."""
     return [f"Bake `{b['file']}` read as `{b['convention']}` (that engine's frame): "
             f"{b['diagnosis']}." for b in doc.get("bakes", [])]
+
+
+def treatment_table(doc: dict, reference: str) -> tuple[list[str], list[list[str]]]:
+    """(header, rows): per order, plain SH and every occlusion treatment side by side, the
+    noise-corrected relative RMSE against ``reference``."""
+    treatments = list(doc.get("treatments") or {})
+    head = ["order", "plain SH"] + treatments
+    rows = []
+    for L in doc["orders"]:
+        row = [str(L), format_corrected(doc["per_order"][str(L)][reference]["noise_corrected"])]
+        for t in treatments:
+            entry = doc["treatments"][t].get(str(L))
+            row.append("—" if entry is None else format_corrected(
+                entry[reference]["noise_corrected"]))
+        rows.append(row)
+    return head, rows
+
+
+def recommended_text(doc: dict, *, bold: str = "") -> str:
+    """'Recommended order: order 2' (plain SH) or 'Recommended: SH order 4 with cone (...)'
+    (with occlusion treatments), the answer emphasised with ``bold``."""
+    rec = doc["recommendation"]
+    if rec["choice"] is None:
+        answer = f"none within tolerance ({no_order_reason(doc)})"
+    elif doc.get("treatments"):
+        answer = choice_text(rec)
+    else:
+        answer = f"order {rec['order']}" + (f" ({rec['window']})" if rec.get("window") else "")
+    head = "Recommended" if doc.get("treatments") else "Recommended order"
+    return f"{head}: {bold}{answer}{bold}"
+
+
+def choice_text(rec: dict) -> str:
+    """'SH order 4 with prt-shadowed' / 'order 4' for the recommendation's choice."""
+    if rec["order"] is None and rec.get("choice") is None:
+        return "none"
+    treatment = rec.get("treatment")
+    text = f"{(rec.get('model') or 'sh').upper()} order {rec['order']}"
+    if rec.get("window"):
+        text += f" ({rec['window']})"
+    if treatment and treatment != "none":
+        text += f" with {treatment} ({rec.get('vertex_floats', 0)} floats per vertex)"
+    return text
 
 
 def no_order_reason(doc: dict) -> str:
@@ -84,7 +193,20 @@ def summarise(doc: dict) -> str:
     top = doc["orders"][-1]
     top_nc = doc["per_order"][str(top)][ref]["noise_corrected"]
     floor = doc["noise_floor"][ref]
-    if rec["order"] is None:
+    treated = rec.get("treatment") not in (None, "none") or doc.get("treatments")
+    if treated and rec["choice"] is not None:
+        chosen = next(p for p in doc["predictions"] if p["key"] == rec["choice"])
+        verdict = (f"the cheapest prediction within the tolerance is {choice_text(rec)} "
+                   f"(noise-corrected relative RMSE "
+                   f"{format_corrected(chosen['metrics'][ref]['noise_corrected'])} <= "
+                   f"{_pct(rec['tolerance'])}; plain SH order {top} gives "
+                   f"{format_corrected(top_nc)})")
+    elif treated:
+        verdict = (f"no prediction (plain SH orders {doc['orders'][0]}-{top}, lighting models "
+                   f"or any occlusion treatment) reaches the tolerance (relative RMSE <= "
+                   f"{_pct(rec['tolerance'])}, upper confidence bound); plain order {top} "
+                   f"gives {format_corrected(top_nc)}; {no_order_reason(doc)}")
+    elif rec["order"] is None:
         verdict = (f"no order in {doc['orders'][0]}-{top} reaches the tolerance "
                    f"(relative RMSE <= {_pct(rec['tolerance'])}, upper confidence bound); "
                    f"order {top} gives {format_corrected(top_nc)}; {no_order_reason(doc)}")
@@ -94,29 +216,46 @@ def summarise(doc: dict) -> str:
                    f"(noise-corrected relative RMSE {format_corrected(nc)} <= "
                    f"{_pct(rec['tolerance'])})")
     w, h = doc["resolution"]
+    reason = rec.get("reason")
+    judged = f" Decisions judge against {reason}." if reason else ""
     return (
         f"SH diffuse lighting of {doc['envmap']['name']} on scene {doc['scene']['name']} "
-        f"against a Mitsuba reference ({w}x{h}, 2 x {doc['spp']} spp, E/pi): {verdict}. "
+        f"against a Mitsuba reference ({w}x{h}, 2 x {doc['spp']} spp, E/pi): {verdict}."
+        f"{judged} "
         f"The reference's noise floor is {_pct(floor['relative_rmse_mean'])} relative RMSE; "
         f"the noise-corrected estimate resolves errors down to about "
         f"{_pct(floor['corrected_resolution'])}. Smallest reconstructed value at order "
         f"{top}: {_pct(doc['per_order'][str(top)]['unshadowed']['plain']['min_value_over_peak'])} "
-        f"of the peak (negative = ringing). Built in {doc['timing']['total_s']:.1f} s."
+        f"of the peak (negative = ringing)."
+        + (f" Cheapest representation within the tolerance (SH orders and lighting models, "
+           f"by floats per probe): {cheapest_text(doc)}." if "model_recommendation" in doc
+           else "")
+        + f" Built in {doc['timing']['total_s']:.1f} s."
     )
+
+
+def treatment_sections(doc: dict) -> list[tuple[str, str]]:
+    """(reference, title) of the side-by-side treatment tables a report shows: the
+    decision reference first, then the other references users might see (shadowed, gi)."""
+    if not doc.get("treatments"):
+        return []
+    first = doc["recommendation"]["reference"]
+    refs = [first] + [r for r in ("shadowed", "gi") if r != first and r in doc["noise_floor"]]
+    return [(r, f"Occlusion treatments side by side: noise-corrected relative RMSE against "
+                f"the {r} reference" + (" (decisions)" if r == first else ""))
+            for r in refs]
 
 
 def render_markdown(doc: dict) -> str:
     """The text of ``report.md``."""
-    head = ["order"] + [t for t, _ in METRIC_COLUMNS]
+    head = ["order"] + [t for t, _ in metric_columns(doc)]
+    rec = doc["recommendation"]
     lines = [
         f"# shref accuracy report: {doc['envmap']['name']} on {doc['scene']['name']}",
         "",
         summarise(doc),
         "",
-        "Recommended order: **"
-        + (f"order {doc['recommendation']['order']}" if doc['recommendation']['order'] is not None
-           else f"none within tolerance ({no_order_reason(doc)})")
-        + "** (metric "
+        recommended_text(doc, bold="**") + " (metric "
         f"`{doc['recommendation']['metric']}` against the "
         f"{doc['recommendation']['reference']} reference, tolerance "
         f"{doc['recommendation']['tolerance']:g}).",
@@ -125,22 +264,47 @@ def render_markdown(doc: dict) -> str:
         "|" + "---|" * len(head),
     ]
     lines += ["| " + " | ".join(row) + " |" for row in metrics_rows(doc)]
+    for ref, title in treatment_sections(doc):
+        thead, trows = treatment_table(doc, ref)
+        lines += ["", title + ":", "", "| " + " | ".join(thead) + " |",
+                  "|" + "---|" * len(thead)]
+        lines += ["| " + " | ".join(row) + " |" for row in trows]
     notes = bake_notes(doc)
     if notes:
         lines += [""] + notes
-    head = ["prediction"] + [t for t, _ in PREDICTION_COLUMNS]
-    lines += ["", "Every prediction, by storage (floats per probe, RGB):", "",
+    head = ["prediction"] + [t for t, _ in prediction_columns(doc)]
+    lines += ["", f"Cheapest representation within tolerance: **{cheapest_text(doc)}** "
+              "(every prediction, by floats per probe and per vertex).", "",
+              "Every prediction, by storage (floats per probe, RGB):", "",
               "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(row) + " |" for row in prediction_rows(doc)]
-    nf = doc["noise_floor"]
+    if doc.get("per_model"):
+        head = ["lighting model"] + [t for t, _ in MODEL_COLUMNS]
+        lines += ["", "Lighting models (shref.models, docs/models.md):", "",
+                  "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines += ["| " + " | ".join(row) + " |" for row in model_rows(doc)]
+    nf = doc["noise_floor"][rec["reference"]]
     lines += [
         "",
-        "Noise floor (relative RMSE): one render "
-        f"{_pct(nf['unshadowed']['relative_rmse_single'])}, their average "
-        f"{_pct(nf['unshadowed']['relative_rmse_mean'])}; corrected-estimate resolution "
-        f"{_pct(nf['unshadowed']['corrected_resolution'])} "
-        f"({nf['unshadowed']['covered_pixels']} covered pixels).",
+        f"Noise floor of the {rec['reference']} reference (relative RMSE): one render "
+        f"{_pct(nf['relative_rmse_single'])}, their average "
+        f"{_pct(nf['relative_rmse_mean'])}; corrected-estimate resolution "
+        f"{_pct(nf['corrected_resolution'])} ({nf['covered_pixels']} covered pixels).",
         "",
+    ]
+    occ = doc.get("occlusion") or {}
+    if occ.get("ao_mean") is not None:
+        lines += [
+            f"Occlusion: mean AO {occ['ao_mean']:.3f} (min {occ['ao_min']:.3f}) over covered "
+            f"pixels, {100 * occ['occluded_pixels']:.3g} % of them with AO < 1"
+            + (f"; GI reference: Mitsuba max_depth {occ['gi']['max_depth']} "
+               f"({occ['gi']['bounces']} bounces), albedo {occ['gi']['albedo']:g}"
+               if occ.get("gi") else "") + ". Treatments come from an occlusion pass over "
+            "the reference's own shading points with directions independent of its noise; "
+            "their noise-corrected errors remove their own noise as well (docs/occlusion.md).",
+            "",
+        ]
+    lines += [
         "Quantity E/pi (radiance of a white Lambertian surface), Mitsuba world frame, "
         "linear Rec.709. Plain metrics compare with the average of the two reference seeds "
         "and include its noise; noise-corrected ones do not (see docs/report.md).",

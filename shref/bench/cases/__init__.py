@@ -1,9 +1,12 @@
 """The benchmark cases, one module each; importing this package registers them all.
 
 Import order is run order: ``latlong_exact``, ``jit_first_call``, ``memory_large``,
-``cubemap``, ``montecarlo``, ``reference_render``, ``sweep_throughput``, ``cuda``.
+``cubemap``, ``montecarlo``, ``reference_render``, ``occlusion_transfer``,
+``gi_reference``, ``sweep_throughput``, ``cuda``, ``models_fit``.
 """
 
-from . import latlong, jit, memory, cubemap, montecarlo, reference, sweep, cuda  # noqa: F401, I001
+from . import (  # noqa: F401, I001  (import order is run order)
+    latlong, jit, memory, cubemap, montecarlo, reference, occlusion, sweep, cuda, models)
 
-__all__ = ["latlong", "jit", "memory", "cubemap", "montecarlo", "reference", "sweep", "cuda"]
+__all__ = ["latlong", "jit", "memory", "cubemap", "montecarlo", "reference", "occlusion",
+           "sweep", "cuda", "models"]
