@@ -40,11 +40,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help=f"comma-separated scenes (names or XML files; default {DEFAULT_SCENES})")
     p.add_argument("--orders", default="0-8", help="SH orders, e.g. 0-8 (default 0-8)")
     p.add_argument("--models", default=None,
-                   help="lighting models to measure beside SH (RunSettings.models)")
+                   help="lighting model specs measured beside SH, comma-separated, or none "
+                        "(RunSettings.models; default: shref's default set)")
     p.add_argument("--occlusion", default=None,
-                   help="occlusion treatments to measure (RunSettings.occlusion)")
+                   help="occlusion treatments: a comma list, all, auto or none "
+                        "(RunSettings.occlusion)")
+    p.add_argument("--gi", action="store_true",
+                   help="also render the reference with interreflections (RunSettings.gi)")
     p.add_argument("--reference", default=None,
-                   help="reference the recommendations judge against (default: unshadowed)")
+                   help="reference the recommendations judge against (RunSettings.reference; "
+                        "default: the settings' default)")
     p.add_argument("--window", default=None, help="also measure each order windowed")
     p.add_argument("--spp", type=int, default=256,
                    help="samples per pixel of each reference seed (default 256)")
@@ -83,20 +88,21 @@ def _list(text: str | None) -> tuple[str, ...]:
 
 
 def _optional_fields(args: argparse.Namespace) -> dict:
-    """``models``/``occlusion`` for RunSettings, only where this shref has those fields."""
+    """``models``/``occlusion``/``gi`` for RunSettings (validated there), only where this
+    shref's RunSettings has those fields: a clear error otherwise."""
     from ..measure.settings import RunSettings
 
     fields = {f.name for f in dataclasses.fields(RunSettings)}
     out = {}
-    for option, field in (("models", "models"), ("occlusion", "occlusion")):
-        value = getattr(args, option)
-        if value is None:
+    for option in ("models", "occlusion", "gi"):
+        value = getattr(args, option, None)
+        if value is None or value is False:
             continue
-        if field not in fields:
+        if option not in fields:
             raise ShrefInputError(
-                f"--{option} needs a shref whose RunSettings has a {field!r} field; this one "
+                f"--{option} needs a shref whose RunSettings has a {option!r} field; this one "
                 f"(fields: {', '.join(sorted(fields))}) does not measure {option} yet")
-        out[field] = _list(value)
+        out[option] = () if option == "models" and value.strip().lower() == "none" else value
     return out
 
 

@@ -24,7 +24,9 @@ SQL words):
     One row per (map path, map content hash, settings key) = :func:`~shref.sweep.task.task_key`:
     ``status`` ``done`` or ``failed`` (with ``attempts``, ``error``, ``error_kind``,
     ``traceback``), ``current`` (1 for the latest content of each map path under each
-    settings key; older content stays as history), the settings JSON, timings (seconds:
+    settings key; older content stays as history), the settings JSON, the reference
+    decisions judge against (``decision_reference``: the settings' one, ``auto`` resolved
+    by the render), timings (seconds:
     ``hash_s``, ``project_s``, ``render_s``, ``metrics_s``, ``task_s``; ``cpu_s``, the
     worker process's CPU time during the task), the worker
     (``host``, ``worker``, ``pid``, ``peak_rss_mib``) and versions (shref, Mitsuba,
@@ -79,7 +81,10 @@ _ENVIRONMENT = {"host": "host", "worker": "worker", "pid": "pid", "peak_rss_mib"
                 "drjit_threads": "drjit_threads"}
 _TASK_COLUMNS = ("task_key", "map", "map_hash", "scene", "settings_key", "settings_json",
                  "status", "current", "attempts", "error", "error_kind", "traceback", "run_id",
-                 "started_utc", "finished_utc", *_TIMING, *_ENVIRONMENT)
+                 "started_utc", "finished_utc", "decision_reference", *_TIMING, *_ENVIRONMENT)
+#: columns added after the first release of the schema: added to older databases on open
+_ADDED = {"tasks": {**{c: "REAL" for c in _TIMING}, "decision_reference": "TEXT"},
+          "rows": {"vertex_floats": "INTEGER"}}
 
 
 def _q(name: str) -> str:
@@ -113,7 +118,7 @@ def _schema() -> list[str]:
             status TEXT NOT NULL CHECK (status IN ('done', 'failed')),
             "current" INTEGER NOT NULL DEFAULT 1, attempts INTEGER NOT NULL DEFAULT 1,
             error TEXT, error_kind TEXT, traceback TEXT, run_id INTEGER REFERENCES runs(run_id),
-            started_utc TEXT, finished_utc TEXT,
+            started_utc TEXT, finished_utc TEXT, decision_reference TEXT,
             {", ".join(f"{c} REAL" for c in _TIMING)},
             host TEXT, worker TEXT, pid INTEGER, peak_rss_mib REAL, shref_version TEXT,
             mitsuba_version TEXT, drjit_version TEXT, numpy_version TEXT, python_version TEXT,
@@ -122,7 +127,8 @@ def _schema() -> list[str]:
         f"""CREATE TABLE IF NOT EXISTS rows (
             task_key TEXT NOT NULL REFERENCES tasks(task_key) ON DELETE CASCADE,
             prediction TEXT NOT NULL, label TEXT, model TEXT, family TEXT, treatment TEXT,
-            "order" INTEGER, "window" TEXT, floats INTEGER, reference TEXT NOT NULL,
+            "order" INTEGER, "window" TEXT, floats INTEGER, vertex_floats INTEGER,
+            reference TEXT NOT NULL,
             {metrics}, metrics_json TEXT NOT NULL, prediction_json TEXT,
             PRIMARY KEY (task_key, prediction, reference))""",
         """CREATE TABLE IF NOT EXISTS floors (
@@ -136,12 +142,14 @@ def _schema() -> list[str]:
 #: columns of the ``results`` view, in order
 RESULT_COLUMNS = ("map", "map_hash", "scene", "model", "treatment", "order", "reference",
                   "settings_key", "prediction", "label", "family", "window", "floats",
+                  "vertex_floats", "decision_reference",
                   *metric_columns(), "noise_floor", "corrected_resolution", *_TIMING,
                   "shref_version", "mitsuba_version", "drjit_version", "numpy_version",
                   "python_version", "variant", "drjit_threads", "host", "worker",
                   "peak_rss_mib", "finished_utc", "run_id", "task_key", "settings_json",
                   "metrics_json")
-_FROM_TASK = {"map", "map_hash", "scene", "settings_key", *_TIMING, "shref_version",
+_FROM_TASK = {"map", "map_hash", "scene", "settings_key", "decision_reference", *_TIMING,
+              "shref_version",
               "mitsuba_version", "drjit_version", "numpy_version", "python_version", "variant",
               "drjit_threads", "host", "worker", "peak_rss_mib", "finished_utc", "run_id",
               "settings_json"}
@@ -217,10 +225,11 @@ class SweepDatabase:
                                   f"(found {None if row is None else row[0]!r})", self.path)
 
     def _migrate(self) -> None:
-        have = {r[1] for r in self._con.execute("PRAGMA table_info(tasks)")}
-        for column in _TIMING:
-            if column not in have:
-                self._con.execute(f"ALTER TABLE tasks ADD COLUMN {_q(column)} REAL")
+        for table, columns in _ADDED.items():
+            have = {r[1] for r in self._con.execute(f"PRAGMA table_info({table})")}
+            for column, kind in columns.items():
+                if column not in have:
+                    self._con.execute(f"ALTER TABLE {table} ADD COLUMN {_q(column)} {kind}")
         have = {r[1] for r in self._con.execute("PRAGMA table_info(rows)")}
         for column in metric_columns():
             if column not in have:
@@ -317,6 +326,7 @@ class SweepDatabase:
                   "error": result.error, "error_kind": result.error_kind,
                   "traceback": result.traceback, "run_id": run_id,
                   "started_utc": result.started_utc, "finished_utc": result.finished_utc,
+                  "decision_reference": result.decision_reference,
                   **{c: result.timing.get(c) for c in _TIMING},
                   **{c: env.get(k) for c, k in _ENVIRONMENT.items()}}
         with self.transaction() as con:

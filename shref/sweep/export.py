@@ -25,9 +25,10 @@ EXPORT_FORMATS = (".parquet", ".csv")
 #: rows per Parquet row group (and per fetch from the database)
 BATCH = 50_000
 
-_INTEGER = {"order", "floats", "below_noise_floor", "drjit_threads", "run_id"}
+_INTEGER = {"order", "floats", "vertex_floats", "below_noise_floor", "drjit_threads", "run_id"}
 _TEXT = {"map", "map_hash", "scene", "model", "treatment", "reference", "settings_key",
-         "prediction", "label", "family", "window", "shref_version", "mitsuba_version",
+         "prediction", "label", "family", "window", "decision_reference", "shref_version",
+         "mitsuba_version",
          "drjit_version", "numpy_version", "python_version", "variant", "host", "worker",
          "finished_utc", "task_key", "settings_json", "metrics_json"}
 

@@ -6,7 +6,8 @@ from what every prediction carries (``Prediction.describe()``: key, label, model
 order, window, treatment, floats), so lighting models and occlusion treatments added to
 :func:`shref.measure.measure` appear in sweeps without a change here. A row holds
 
-* the prediction's facts (:data:`PREDICTION_COLUMNS`);
+* the prediction's facts (:data:`PREDICTION_COLUMNS`; ``floats`` per probe and
+  ``vertex_floats`` per vertex, what an occlusion treatment stores besides the probe);
 * every metric of :data:`shref.measure.names.METRICS` by its short name (``rel_rmse``,
   ``rel_rmse_upper``, ``p99_rel``, ...), plus ``rel_rmse_lower`` and
   ``below_noise_floor`` of the noise-corrected estimate;
@@ -34,7 +35,7 @@ __all__ = ["PREDICTION_COLUMNS", "EXTRA_METRIC_COLUMNS", "metric_columns", "meas
 
 #: prediction facts stored in every row (from ``Prediction.describe()``)
 PREDICTION_COLUMNS = ("prediction", "label", "model", "family", "treatment", "order", "window",
-                      "floats")
+                      "floats", "vertex_floats")
 
 #: noise-corrected values beside the short-named metrics
 EXTRA_METRIC_COLUMNS = ("rel_rmse_lower", "below_noise_floor")
@@ -72,6 +73,7 @@ def measurement_rows(m) -> list[dict]:
                    "model": facts.get("model"), "family": facts.get("family"),
                    "treatment": facts.get("treatment", "none"), "order": facts.get("order"),
                    "window": facts.get("window"), "floats": facts.get("floats"),
+                   "vertex_floats": facts.get("vertex_floats") or 0,
                    "reference": reference}
             for name in METRICS:
                 row[name] = _number(metric_value(name, metrics))

@@ -5,11 +5,13 @@ tasks sharing one settings key (one scene at one spp, resolution, order range, .
 
 * per map: the recommendation of :func:`shref.measure.recommend_cheapest` over *every*
   prediction the task measured (SH orders, windows, lighting models, occlusion
-  treatments): the fewest floats per probe whose judged metric provably meets the
-  tolerance, with its status (``met``, ``not_met``, ``needs_more_samples``), its value,
-  the value of classic SH order 2, and the noise floor. The metric, tolerance and
-  reference are each task's own settings unless given here (a summary can ask "what
-  about 2 %?" without measuring again: every metric is stored);
+  treatments), as :func:`shref.measure.recommend.recommend_treated` makes it for one
+  map: the lowest cost (floats per probe + per vertex) whose judged metric provably
+  meets the tolerance, with its status (``met``, ``not_met``, ``needs_more_samples``),
+  its value, the value of classic SH order 2, and the noise floor. The metric and
+  tolerance are each task's own settings, the reference its decision reference (the
+  settings' one, ``auto`` resolved by its render), unless given here (a summary can ask
+  "what about 2 %?" without measuring again: every metric is stored);
 * maps sorted **worst first**: ``not_met``, then ``needs_more_samples``, then ``met``;
   within a status by the floats the recommendation needs (most first), then by the best
   judged value any prediction reaches (highest first);
@@ -57,6 +59,7 @@ class MapVerdict:
     order: int | None
     treatment: str | None
     floats: int | None
+    reference: str
     value: float | None
     value_sh2: float | None
     best_value: float
@@ -75,10 +78,12 @@ class SettingsGroup:
     settings: dict
     metric: str
     tolerance: float
+    #: the reference most of its maps are judged against (each verdict has its own)
     reference: str
     judged_by: str
     verdicts: list[MapVerdict]
-    #: prediction key -> facts (label, model, family, order, window, treatment, floats)
+    #: prediction key -> facts (label, model, family, order, window, treatment, floats,
+    #: vertex_floats, cost = floats + vertex_floats)
     predictions: dict[str, dict]
     #: prediction key -> {map: judged value}
     values: dict[str, dict[str, float]]
@@ -156,9 +161,13 @@ def _group(db: SweepDatabase, key: str, tasks: list[dict], names: dict, metric, 
     settings.pop("envmap", None)
     metric = metric or settings["metric"]
     tolerance = float(tolerance or settings["tolerance"])
-    reference = reference or settings["reference"]
     judged = JUDGED_BY.get(metric, metric)
+
+    def decided(t) -> str:  # the override, else the task's own decision reference
+        own = t.get("decision_reference") or settings.get("reference")
+        return reference or (own if own != "auto" else "unshadowed")
     verdicts, failures = [], []
+    refs: dict[str, int] = {}
     predictions: dict[str, dict] = {}
     values: dict[str, dict[str, float]] = {}
     for t in tasks:
@@ -166,38 +175,43 @@ def _group(db: SweepDatabase, key: str, tasks: list[dict], names: dict, metric, 
             failures.append({"map": t["map"], "name": names[t["map"]], "scene": t["scene"],
                              "error": t["error"], "attempts": t["attempts"]})
             continue
-        floor = db.floors(t["task_key"]).get(reference)
-        rows = list(db.results(where="task_key = ? AND reference = ?",
-                               args=(t["task_key"], reference)))
+        ref = decided(t)
+        refs[ref] = refs.get(ref, 0) + 1
+        floor = db.floors(t["task_key"]).get(ref)
+        rows = [r for r in db.results(where="task_key = ? AND reference = ?",
+                                      args=(t["task_key"], ref))
+                if not r["prediction"].startswith("bake:")]
         if floor is None or not rows:
             failures.append({"map": t["map"], "name": names[t["map"]], "scene": t["scene"],
-                             "error": f"no rows against reference {reference!r}",
+                             "error": f"no rows against reference {ref!r}",
                              "attempts": t["attempts"]})
             continue
         candidates = []
         for r in rows:
             metrics = json.loads(r["metrics_json"])
-            candidates.append((r["prediction"], r["floats"], r["order"], metrics))
+            cost = (r["floats"] or 0) + (r["vertex_floats"] or 0)
+            candidates.append((r["prediction"], cost, r["order"], metrics))
             predictions.setdefault(r["prediction"], {
-                c: r[c] for c in ("label", "model", "family", "order", "window", "treatment",
-                                  "floats")})
+                **{c: r[c] for c in ("label", "model", "family", "order", "window",
+                                     "treatment", "floats", "vertex_floats")}, "cost": cost})
             values.setdefault(r["prediction"], {})[t["map"]] = metric_value(judged, metrics)
         rec = recommend_cheapest(candidates, floor["floor_metrics"], metric=metric,
                                  tolerance=tolerance, envmap=t["map"], scene=t["scene"],
-                                 reference=reference)
+                                 reference=ref)
         chosen = predictions.get(rec.choice, {}) if rec.choice else {}
         best = min(metric_value(judged, c[3]) for c in candidates)
         verdicts.append(MapVerdict(
             map=t["map"], name=names[t["map"]], map_hash=t["map_hash"], status=rec.status,
             choice=rec.choice, label=chosen.get("label"), model=chosen.get("model"),
             order=chosen.get("order"), treatment=chosen.get("treatment"), floats=rec.floats,
-            value=rec.value_at_order, value_sh2=rec.value_at_order_2, best_value=best,
-            noise_floor=rec.noise_floor))
+            reference=ref, value=rec.value_at_order, value_sh2=rec.value_at_order_2,
+            best_value=best, noise_floor=rec.noise_floor))
     verdicts.sort(key=MapVerdict.sort_key)
     order = sorted(predictions, key=lambda k: (predictions[k]["family"] or "",
-                                               predictions[k]["floats"] or 0, k))
+                                               predictions[k]["cost"], k))
+    common = max(refs, key=refs.get) if refs else (reference or "unshadowed")
     return SettingsGroup(settings_key=key, scene=tasks[0]["scene"], settings=settings,
-                         metric=metric, tolerance=tolerance, reference=reference,
+                         metric=metric, tolerance=tolerance, reference=common,
                          judged_by=judged, verdicts=verdicts,
                          predictions={k: predictions[k] for k in order},
                          values={k: values[k] for k in order}, failures=failures)

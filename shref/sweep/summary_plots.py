@@ -5,9 +5,9 @@ Both plot the *judged* metric of a :class:`~shref.sweep.summary.SettingsGroup` (
 map, with matplotlib's object API (no pyplot state).
 
 * ``handled``: the share of the library's maps whose judged value meets the tolerance,
-  against floats per probe (log axis), one line per family (a model, window and
-  treatment at its several sizes; points labelled with the order) — "how much of our
-  library does this representation handle at this cost?";
+  against the cost (floats per probe + per vertex, log axis), one line per family (a
+  model, window and treatment at its several sizes; points labelled with the order) —
+  "how much of our library does this representation handle at this cost?";
 * ``distribution``: per family, box plots over the maps of the judged value for each of
   its predictions (cheapest first; whiskers at the 5th and 95th percentiles, every map
   beyond them a dot), on a log axis, with the tolerance.
@@ -63,8 +63,8 @@ def handled_png(group) -> bytes:
     ax = fig.add_subplot()
     share = group.handled()
     for i, (family, keys) in enumerate(sorted(_families(group).items())):
-        keys = sorted(keys, key=lambda k: group.predictions[k]["floats"] or 0)
-        x = [group.predictions[k]["floats"] or 0 for k in keys]
+        keys = sorted(keys, key=lambda k: group.predictions[k]["cost"])
+        x = [group.predictions[k]["cost"] for k in keys]
         y = [100 * share[k] for k in keys]
         ax.plot(x, y, marker="o", ms=4, lw=1.2, color=f"C{i % 10}", label=family)
         for k, xi, yi in zip(keys, x, y, strict=True):
@@ -73,9 +73,9 @@ def handled_png(group) -> bytes:
                 ax.annotate(str(order), (xi, yi), textcoords="offset points", xytext=(0, 5),
                             ha="center", fontsize=6.5, color=f"C{i % 10}")
     ax.set_xscale("log")
-    _plain_ticks(ax, sorted({f["floats"] for f in group.predictions.values() if f["floats"]}))
+    _plain_ticks(ax, sorted({f["cost"] for f in group.predictions.values() if f["cost"]}))
     ax.set_ylim(-3, 103)
-    ax.set_xlabel("floats per probe (RGB); labels: order")
+    ax.set_xlabel("floats per probe (RGB) + per vertex; labels: order")
     ax.set_ylabel(f"% of {len(group.verdicts)} maps meeting")
     ax.set_title(f"{group.judged_by} <= {group.tolerance:g} against {group.reference}",
                  fontsize=9)
@@ -90,7 +90,7 @@ def distribution_png(group) -> bytes:
     fig = _figure(7.5, 2.4 * max(1, len(families)) + 0.4)
     axes = fig.subplots(len(families), 1, squeeze=False)[:, 0]
     for ax, (family, keys) in zip(axes, families, strict=True):
-        keys = sorted(keys, key=lambda k: (group.predictions[k]["floats"] or 0, k))
+        keys = sorted(keys, key=lambda k: (group.predictions[k]["cost"], k))
         data = [np.maximum(np.fromiter(group.values[k].values(), float), _TINY) for k in keys]
         labels = [str(group.predictions[k]["order"]) if group.predictions[k]["order"]
                   is not None else group.predictions[k]["label"] for k in keys]

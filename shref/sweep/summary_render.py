@@ -38,7 +38,8 @@ def run_lines(summary) -> list[str]:
 
 def prediction_table(group) -> tuple[list[str], list[list[str]]]:
     """Header and rows: per prediction, the share of maps handled and its spread."""
-    header = ["prediction", "floats", "maps meeting", "share", f"median {group.judged_by}",
+    header = ["prediction", "floats (probe + vertex)", "maps meeting", "share",
+              f"median {group.judged_by}",
               "95th pct.", "worst map (value)"]
     share = group.handled()
     rows = []
@@ -48,7 +49,7 @@ def prediction_table(group) -> tuple[list[str], list[list[str]]]:
         vals = group.values[key]
         arr = np.fromiter(vals.values(), float)
         worst = max(vals, key=vals.get)
-        rows.append([facts["label"] or key, str(facts["floats"]),
+        rows.append([facts["label"] or key, f"{facts['floats']} + {facts['vertex_floats'] or 0}",
                      f"{round(share[key] * n)} / {n}", f"{100 * share[key]:.0f} %",
                      _g(float(np.median(arr))), _g(float(np.percentile(arr, 95))),
                      f"{names.get(worst, worst)} ({_g(vals[worst])})"])
@@ -57,17 +58,20 @@ def prediction_table(group) -> tuple[list[str], list[list[str]]]:
 
 def map_table(group) -> tuple[list[str], list[list[str]]]:
     """Header and rows: the maps, worst first, with their recommendation."""
-    header = ["map", "status", "recommended", "floats", f"{group.metric} at it",
+    header = ["map", "status", "recommended", "cost (floats)", "reference",
+              f"{group.metric} at it",
               f"{group.metric} at SH order 2", f"best {group.judged_by} of any", "noise floor"]
-    rows = [[v.name, v.status, v.label or "—", _g(v.floats), _g(v.value), _g(v.value_sh2),
+    rows = [[v.name, v.status, v.label or "—", _g(v.floats), v.reference, _g(v.value),
+             _g(v.value_sh2),
              _g(v.best_value), _g(v.noise_floor)] for v in group.verdicts]
     return header, rows
 
 
 def _decision(group) -> str:
-    return (f"Recommendation: the fewest floats per probe whose {group.judged_by} is <= "
-            f"{group.tolerance:g} against the {group.reference} reference "
-            "(shref.measure.recommend_cheapest over every prediction measured).")
+    return (f"Recommendation: the lowest cost (floats per probe + per vertex) whose "
+            f"{group.judged_by} is <= {group.tolerance:g} against each map's decision "
+            f"reference ({group.reference} for most maps here; "
+            "shref.measure.recommend_cheapest over every prediction measured).")
 
 
 def _md_table(header, rows) -> list[str]:

@@ -129,9 +129,10 @@ class SweepTask:
 class TaskResult:
     """What a worker sends back for one task.
 
-    ``status`` is ``done`` (``rows`` and ``floors`` filled), ``skipped`` (the content hash
-    was in ``known``; ``previous`` says whether as done or failed) or ``failed``
-    (``error``, ``error_kind`` ``"input"`` or ``"error"``, ``traceback``).
+    ``status`` is ``done`` (``rows`` and ``floors`` filled, ``decision_reference`` the
+    reference the settings' decisions judge against, ``auto`` resolved), ``skipped``
+    (the content hash was in ``known``; ``previous`` says whether as done or failed) or
+    ``failed`` (``error``, ``error_kind`` ``"input"`` or ``"error"``, ``traceback``).
     """
 
     task: SweepTask
@@ -147,6 +148,7 @@ class TaskResult:
     error_kind: str | None = None
     traceback: str | None = None
     previous: str | None = None
+    decision_reference: str | None = None
 
     @property
     def task_key(self) -> str:
@@ -257,6 +259,8 @@ def run_task(task: SweepTask, *, variant: str | None = None, drjit_threads: int 
                                    "again")
             result.rows = measurement_rows(m)
             result.floors = floor_rows(m)
+            result.decision_reference = getattr(m, "decision_reference",
+                                                task.settings.reference)
             result.timing.update({k: float(v) for k, v in m.timing.items()})
             result.status = "done"
             result.environment = _environment()

@@ -8,6 +8,8 @@ test process.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -20,6 +22,16 @@ SCENES = ("sphere", "occlusion")
 
 def tiny_settings(scene: str = "sphere", **changes) -> RunSettings:
     return RunSettings(scene=scene, **{**TINY, **changes})
+
+
+@functools.lru_cache
+def rows_per_task(scene: str = "sphere") -> int:
+    """Rows one tiny task stores: its predictions (SH orders and the default lighting
+    models) × the references its render holds, counted from shref.measure itself."""
+    from shref.measure import measure
+
+    m = measure(tiny_settings(scene, envmap=lobe_maps(1)[0]), progress=False)
+    return len(m.predictions) * len(m.references)
 
 
 def lobe_maps(n: int) -> list[str]:

@@ -7,6 +7,8 @@ import sqlite3
 
 from shref.sweep.analysis import compare_results, run_costs
 
+from .conftest import rows_per_task
+
 
 def test_costs_of_a_run(built_sweep):
     folder, _ = built_sweep
@@ -21,8 +23,8 @@ def test_costs_of_a_run(built_sweep):
 def test_comparison_finds_a_single_changed_bit(built_sweep, tmp_path):
     folder, _ = built_sweep
     same = compare_results(folder, folder)
-    assert same == {"rows": 6 * 3 * 2, "only_a": 0, "only_b": 0, "different": 0,
-                    "example": None}
+    rows = 3 * (rows_per_task("sphere") + rows_per_task("occlusion"))
+    assert same == {"rows": rows, "only_a": 0, "only_b": 0, "different": 0, "example": None}
     copy = tmp_path / "copy"
     shutil.copytree(folder, copy, ignore=shutil.ignore_patterns(".sweep.lock"))
     con = sqlite3.connect(copy / "sweep.sqlite")

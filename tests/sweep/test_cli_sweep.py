@@ -10,6 +10,8 @@ from shref.cli import main
 from shref.measure import RunSettings
 from shref.sweep import SweepDatabase
 
+from .conftest import rows_per_task
+
 TINY = ["--spp", "2", "--resolution", "8x8", "--orders", "0-2", "--scheduler", "serial",
         "--no-progress"]
 
@@ -32,24 +34,27 @@ def test_bad_input_exits_2(tmp_path, monkeypatch, capsys, argv, message):
     assert message in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("option, field", [("--models", "models"), ("--occlusion", "occlusion")])
-def test_models_and_occlusion_pass_through_only_where_settings_have_them(
-        tmp_path, capsys, option, field):
+@pytest.mark.parametrize("option, value, field", [("--models", "zh3,sg", "models"),
+                                                 ("--occlusion", "ao", "occlusion")])
+def test_models_and_occlusion_reach_the_settings(tmp_path, capsys, option, value, field):
+    """Passed to RunSettings where it has the field (validated there), refused otherwise."""
     has = field in {f.name for f in dataclasses.fields(RunSettings)}
-    if has:  # after the lighting-model / occlusion work: the value reaches RunSettings
-        from shref.cli.sweep import _optional_fields
-
-        class Args:
-            models = occlusion = None
-
-        args = Args()
-        setattr(args, field, "a,b")
-        assert _optional_fields(args) == {field: ("a", "b")}
+    out = tmp_path / "s"
+    rc = main(["sweep", "builtin:constant", "-o", str(out), option, value, *TINY])
+    if not has:
+        assert rc == 2
+        assert f"RunSettings has a {field!r} field" in capsys.readouterr().err
+        assert not out.exists()  # refused before anything ran
         return
-    rc = main(["sweep", "builtin:constant", "-o", str(tmp_path / "s"), option, "x", *TINY])
-    assert rc == 2
-    assert f"RunSettings has a {field!r} field" in capsys.readouterr().err
-    assert not (tmp_path / "s").exists()  # refused before anything ran
+    assert rc == 0, capsys.readouterr().err
+    import json
+
+    [task] = SweepDatabase(out, readonly=True).tasks()
+    expected = getattr(RunSettings(**{field: value}), field)
+    assert json.loads(task["settings_json"])[field] == list(expected)
+    rc = main(["sweep", "builtin:constant", "-o", str(tmp_path / "bad"), option, "nonesuch",
+               *TINY])
+    assert rc == 2 and "nonesuch" in capsys.readouterr().err
 
 
 def test_sweep_summary_and_export(tmp_path, capsys):
@@ -59,7 +64,8 @@ def test_sweep_summary_and_export(tmp_path, capsys):
             *TINY]
     assert main(argv) == 0
     printed = capsys.readouterr().out
-    assert "summary.html" in printed and "exported 12 rows" in printed
+    rows = rows_per_task("sphere") + rows_per_task("occlusion")
+    assert "summary.html" in printed and f"exported {rows} rows" in printed
     db = SweepDatabase(out, readonly=True)
     assert {t["scene"] for t in db.tasks()} == {"sphere", "occlusion"}
     assert db.runs()[0]["status"] == "finished" and db.runs()[0]["command"]
@@ -68,7 +74,7 @@ def test_sweep_summary_and_export(tmp_path, capsys):
     (out / "summary.md").unlink()
     assert main(["sweep", "--summary", str(out), "--tolerance", "0.5",
                  "--export", str(tmp_path / "r.parquet")]) == 0
-    assert "against the shadowed reference" in (out / "summary.md").read_text()
+    assert "(shadowed for most maps here" in (out / "summary.md").read_text()
     assert (tmp_path / "r.parquet").stat().st_size > 0
     assert main(["sweep", "--summary", str(tmp_path)]) == 2  # no database there
 

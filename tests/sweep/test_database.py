@@ -23,6 +23,7 @@ def _result(map_spec="m.exr", map_hash="h1", status="done", rows=2, **kw) -> Tas
     metric_row = {name: 0.1 * (i + 1) for i, name in enumerate(METRICS)}
     made = [{"prediction": f"sh:{i}", "label": f"SH order {i}", "model": "sh", "family": "sh",
              "treatment": "none", "order": i, "window": None, "floats": 3 * (i + 1) ** 2,
+             "vertex_floats": 0,
              "reference": "unshadowed", **metric_row, "rel_rmse_lower": 0.0,
              "below_noise_floor": 0, "metrics_json": "{}", "prediction_json": "{}"}
             for i in range(rows)]

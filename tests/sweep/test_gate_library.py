@@ -173,7 +173,7 @@ threshold = 0.1
 
 
 @pytest.mark.parametrize("extra, message", [
-    ('model = "zh3"', "only a check with sweep"),
+    ('prediction = "sh:2"', "only a check with sweep"),
     ('max_fraction = 0.1', "only a library check"),
 ])
 def test_library_keys_on_a_single_map_check(tmp_path, extra, message):

@@ -88,19 +88,22 @@ def test_worker_result_rows_equal_the_serial_measurement(tmp_path):
     result = run_task(SweepTask(settings=settings, settings_key=settings_key(settings)))
     assert result.status == "done", result.error
     m = measure(settings, progress=False)
-    assert len(result.rows) == len(m.predictions) * len(m.references) == 6 * 2
+    # 3 orders plain and windowed, and the default lighting models, × 2 references
+    assert len(result.rows) == len(m.predictions) * len(m.references) > 6 * 2
     for row in result.rows:
         metrics = m.metrics[row["prediction"]][row["reference"]]
         for name in METRICS:
             value = metric_value(name, metrics)
             assert row[name] == value or (row[name] is None and value != value), name
         p = m.predictions[row["prediction"]]
-        assert (row["model"], row["order"], row["window"], row["floats"], row["treatment"]) \
-            == (p.model, p.order, p.window, p.floats, p.treatment)
+        assert (row["model"], row["order"], row["window"], row["floats"], row["treatment"],
+                row["vertex_floats"]) == (p.model, p.order, p.window, p.floats, p.treatment,
+                                          p.vertex_floats)
     floors = {f["reference"]: f for f in result.floors}
     for ref in m.references:
         assert floors[ref]["noise_floor"] == m.noise_floor[ref]["relative_rmse_mean"]
     assert result.map_hash == map_content_hash(str(path))
+    assert result.decision_reference == m.decision_reference == "shadowed"  # auto, occluded
     assert result.environment["variant"] and result.timing["render_s"] > 0
 
 

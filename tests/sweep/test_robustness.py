@@ -32,9 +32,7 @@ from shref.measure.names import METRICS, metric_value
 from shref.sweep import SweepDatabase, run_sweep
 from shref.sweep.task import cpu_count
 
-from .conftest import SCENES, lobe_maps, tiny_settings
-
-ROWS_PER_TASK = 3 * 2  # orders 0-2 × 2 references
+from .conftest import SCENES, lobe_maps, rows_per_task, tiny_settings
 
 
 def _address(cluster) -> str:
@@ -88,7 +86,7 @@ def test_worker_killed_mid_task_loses_nothing(dask_cluster, tmp_path):
     tasks = _assert_same_as_serial(tmp_path / "s", check_tasks=3)
     assert len(tasks) == 8 and sorted(t["attempts"] for t in tasks) == [1] * 7 + [2]
     db = SweepDatabase(tmp_path / "s", readonly=True)
-    assert db.execute("SELECT COUNT(*) FROM rows")[0][0] == 8 * ROWS_PER_TASK
+    assert db.execute("SELECT COUNT(*) FROM rows")[0][0] == 4 * sum(map(rows_per_task, SCENES))
     pid, when = killed[0]
     assert all(t["finished_utc"] < when for t in tasks if t["pid"] == pid)  # none after
 
@@ -156,7 +154,7 @@ def _intact(out, done_before: list[dict]) -> SweepDatabase:
     for t in done_before:  # committed tasks are all there, untouched
         assert now[t["task_key"]]["finished_utc"] == t["finished_utc"]
         assert len(list(db.results(where="task_key = ?", args=(t["task_key"],)))) == \
-            ROWS_PER_TASK
+            rows_per_task(t["scene"])
     return db
 
 
@@ -194,4 +192,5 @@ def test_ctrl_c_and_kill_9_of_the_client_lose_nothing(dask_cluster, tmp_path):
     assert (last["status"], last["computed"], last["skipped"], last["failed"]) == (
         "finished", planned - len(after_kill), len(after_kill), 0)
     assert len(db.tasks(status="done")) == planned
-    assert db.execute("SELECT COUNT(*) FROM rows")[0][0] == planned * ROWS_PER_TASK
+    assert db.execute("SELECT COUNT(*) FROM rows")[0][0] == \
+        len(maps) * sum(map(rows_per_task, SCENES))

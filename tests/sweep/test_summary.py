@@ -9,8 +9,8 @@ import re
 
 import pytest
 
-from shref.measure import measure, recommend
-from shref.measure.recommend import recommend_cheapest
+from shref.measure import measure
+from shref.measure.recommend import recommend_treated
 from shref.sweep import SweepDatabase
 from shref.sweep.summary import library_summary, write_summary
 
@@ -22,25 +22,23 @@ def _in_process(map_spec, scene):
 
 
 @pytest.mark.parametrize("tolerance", [0.15, 0.3])  # mixed statuses; mixed choices
-def test_recommendations_equal_the_in_process_recommenders(built_sweep, tolerance):
+def test_recommendations_equal_the_in_process_recommender(built_sweep, tolerance):
+    """Per map, the summary's verdict from the database is the verdict shref.measure gives
+    the measurement in this process (recommend_treated: every prediction, by cost)."""
     folder, maps = built_sweep
     summary = library_summary(folder, tolerance=tolerance)
     assert [g.scene for g in summary.groups] == ["occlusion", "sphere"]
+    seen = set()
     for group in summary.groups:
         assert {v.map for v in group.verdicts} == set(maps)
         for v in group.verdicts:
             m = _in_process(v.map, group.scene)
-            ref = m.settings.reference
-            mine = recommend_cheapest(
-                [(k, p.floats, p.order, m.metrics[k][ref]) for k, p in m.predictions.items()],
-                m.floor_metrics[ref], metric="rel_rmse", tolerance=tolerance, envmap=v.map,
-                scene=group.scene)
-            assert (v.status, v.choice, v.floats, v.value) == (
-                mine.status, mine.choice, mine.floats, mine.value_at_order)
-            # plain SH only: the cheapest prediction is the smallest sufficient order
-            by_order = recommend(dataclasses.replace(
+            mine = recommend_treated(dataclasses.replace(
                 m, settings=m.settings.replace(tolerance=tolerance)))
-            assert (v.status, v.order) == (by_order.status, by_order.order)
+            assert (v.status, v.choice, v.value, v.reference) == (
+                mine.status, mine.choice, mine.value_at_order, m.decision_reference)
+            seen.add((v.status, v.choice))
+    assert len(seen) > 1  # the tolerances were chosen so that the verdicts differ
 
 
 def test_maps_are_sorted_worst_first_and_a_tolerance_can_be_asked(built_sweep):
