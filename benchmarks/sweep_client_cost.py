@@ -5,11 +5,11 @@ Run: ``.venv/bin/python benchmarks/sweep_client_cost.py [-o reports/sweep-client
 The client is the only writer of a sweep database and handles every result itself, so
 its time per result bounds how many workers one client can feed: ``workers <= task time /
 client time``. This measures it with a real result: one tiny task is measured
-(:func:`shref.sweep.task.run_task`, sphere, SH orders 0–8 × 2 references = 18 rows, the
-same row count as the default settings), then committed ``N`` times under different map
-names into a fresh database on this disk, exactly as the runner does: the attempts
-lookup, then :meth:`~shref.sweep.database.SweepDatabase.record` with the run's counts,
-one fsync'ed transaction (``synchronous=FULL``).
+(:func:`shref.sweep.task.run_task`, sphere, SH orders 0–8 and the default lighting
+models × 2 references: the row count of the default settings), then committed ``N``
+times under different map names into a fresh database on this disk, exactly as the
+runner does: the attempts lookup, then :meth:`~shref.sweep.database.SweepDatabase.record`
+with the run's counts, one fsync'ed transaction (``synchronous=FULL``).
 Also timed: :meth:`~shref.sweep.database.SweepDatabase.known` over the whole database
 (what a resumed run reads first) and the summary of the filled database.
 """
@@ -44,7 +44,7 @@ def main() -> int:
     s = RunSettings(envmap="builtin:lobe?power=3&width=64", spp=2, resolution=(8, 8),
                     cache=False)
     result = run_task(SweepTask(settings=s, settings_key=settings_key(s)))
-    assert result.status == "done" and len(result.rows) == 18, result.error
+    assert result.status == "done", result.error
     record = []
     with tempfile.TemporaryDirectory(prefix="shref-client-cost-", dir=".") as tmp:
         db = SweepDatabase(tmp)
@@ -66,7 +66,8 @@ def main() -> int:
         summary = library_summary(tmp)
         summary_s = time.perf_counter() - t0
         assert len(known) == args.n and len(summary.groups[0].verdicts) == args.n
-    doc = {"script": "benchmarks/sweep_client_cost.py", "tasks": args.n, "rows_per_task": 18,
+    doc = {"script": "benchmarks/sweep_client_cost.py", "tasks": args.n,
+           "rows_per_task": len(result.rows),
            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "record_ms_median": 1e3 * statistics.median(record),
            "record_ms_p95": 1e3 * sorted(record)[int(0.95 * len(record))],
