@@ -4,7 +4,7 @@ Stages, lowest first (a module may import its own stage and the ones below):
 
     errors, _version, _atomic, _backend  ->  registry, limits, io, _parse  ->  envmap  ->  sh
     ->  models  ->  conventions  ->  export  ->  reference  ->  occlusion  ->  measure
-    ->  report  ->  decide
+    ->  report  ->  sweep  ->  decide
     ->  bench  ->  cli
 
 Every import counts, at module level or inside a function (a deferred import is still a
@@ -34,6 +34,7 @@ STAGES = [
     ("occlusion", ["occlusion"]),
     ("measure", ["measure"]),
     ("report", ["report"]),
+    ("sweep", ["sweep"]),
     ("decide", ["decide"]),
     ("bench", ["bench"]),
     ("cli", ["cli", "__main__"]),

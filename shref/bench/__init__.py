@@ -6,8 +6,8 @@ Modules:
   :class:`BenchSkipped`, :func:`timing`, :func:`interleaved_timings` and the case
   registry :data:`BENCH_CASES` (``@register_case(name, title)``);
 * :mod:`~shref.bench.cases`: one module per case (lat-long, JIT first call, memory,
-  cube map, Monte Carlo, reference render, CUDA); a case skips only for a stated reason
-  it cannot help (no CUDA device);
+  cube map, Monte Carlo, reference render, library sweep throughput, CUDA); a case
+  skips only for a stated reason it cannot help (no CUDA device);
 * :mod:`~shref.bench.probes`: the first-call and memory measurements, each in a fresh
   process (``python -m shref.bench probe KIND JSON``; the JIT probe gets a temporary
   ``HOME`` so that Dr.Jit's disk cache starts cold and the user's is not touched);

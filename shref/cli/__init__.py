@@ -25,6 +25,7 @@ COMMANDS = {
     "report": ".report",
     "recommend": ".recommend",
     "gate": ".gate",
+    "sweep": ".sweep",
     "bench": ".bench",
 }
 

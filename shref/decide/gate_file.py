@@ -33,6 +33,29 @@ Format (all keys of a ``[[check]]`` may also be set once in ``[defaults]``)::
 
 A check gives ``order`` (an SH order) or ``model`` (a lighting model spec), not both.
 
+Library checks judge every map of a library at once and fail when any map (or more than
+``max_fraction`` of them) exceeds the threshold, naming the offending maps:
+
+    [[check]]
+    name = "library, SH order 2"
+    sweep = "nightly/"        # a sweep folder (or its sweep.sqlite): values from the database
+    scene = "occlusion"
+    order = 2                 # or model = "zh3", or prediction = "sh:2+hann" (any key)
+    occlusion = "ao"          # optional, as for one map
+    metric = "rel_rmse"
+    threshold = 0.05
+    max_fraction = 0.02       # optional: fail only when more than 2 % of the maps exceed
+
+    [[check]]
+    name = "folder, SH order 2"
+    envmap = "maps/"          # a folder of maps: each is measured (render cache applies)
+    order = 2
+    metric = "p99_rel"
+    threshold = 0.2
+
+A map whose sweep task failed, or that lacks the prediction, counts as offending. With a
+baseline (a previous ``--json``), ``baseline_margin`` applies map by map.
+
 Relative paths are resolved against the gate file's directory.
 """
 
@@ -74,8 +97,13 @@ CHECK_KEYS: dict[str, tuple[tuple[type, ...], str]] = {
     "baseline_margin": ((int, float), "allowed increase over the baseline"),
     "spp": ((int,), "reference samples per pixel"),
     "resolution": ((str,), "WxH"),
+    "sweep": ((str,), "sweep folder or database to read a library's values from"),
+    "max_fraction": ((int, float), "largest share of a library's maps allowed to exceed"),
+    "prediction": ((str,), "prediction key, instead of model/order/window (sweep checks)"),
 }
-_REQUIRED = ("envmap", "metric", "threshold")
+_REQUIRED = ("metric", "threshold")
+#: keys only a check over a sweep database may set
+_SWEEP_ONLY = ("prediction",)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,6 +126,20 @@ class GateCheck:
     resolution: tuple[int, int] = (96, 96)
     line: int = 0
     model: str | None = None
+    sweep: str | None = None
+    max_fraction: float | None = None
+    prediction: str | None = None
+    #: ``"sweep"`` (values from a sweep database), ``"folder"`` (every map of a folder
+    #: measured) or None (one map)
+    library: str | None = None
+    #: the keys the file sets for this check (its own and [defaults]): a sweep check
+    #: selects settings by spp and resolution only when they are given
+    given: frozenset = frozenset()
+
+    @property
+    def is_library(self) -> bool:
+        """Whether the check judges a library (every map of a sweep or folder)."""
+        return self.library is not None
 
 
 def _key_lines(text: str) -> tuple[dict[tuple[int, str], int], list[int], dict[str, int]]:
@@ -174,9 +216,12 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             _check_value(key, value, where(index, key), p)
         merged = {**defaults, **raw}
         missing = [k for k in _REQUIRED if k not in merged]
+        if "envmap" not in merged and "sweep" not in merged:
+            missing.insert(0, "envmap")
         if missing:
             raise ShrefInputError(f"{where(index, None)}: missing key(s) {missing}", p)
-        if ("order" in merged) == ("model" in merged):
+        _check_library_keys(merged, lambda key, i=index: where(i, key), p)
+        if "prediction" not in merged and ("order" in merged) == ("model" in merged):
             raise ShrefInputError(f"{where(index, None)}: give 'order' (an SH order) or "
                                   "'model' (a lighting model spec), exactly one", p)
         model = merged.get("model")
@@ -193,8 +238,10 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
                 raise ShrefInputError(f"{where(index, 'convention')}: a model bake is read "
                                       "in shref's model file format; conventions apply to "
                                       "SH coefficients", p)
-        what = f"order {merged['order']}" if model is None else model
-        name = merged.get("name") or f"check {index + 1}: {merged['envmap']} {what}"
+        what = (f"order {merged['order']}" if "order" in merged
+                else model if model is not None else merged["prediction"])
+        name = merged.get("name") or (
+            f"check {index + 1}: {merged.get('envmap') or merged['sweep']} {what}")
         if name in names:
             raise ShrefInputError(f"{where(index, 'name')}: duplicate check name {name!r}", p)
         names.add(name)
@@ -207,10 +254,26 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             return str((base / value).resolve()) if not Path(value).is_absolute() else value
 
         resolution = merged.get("resolution")
+        envmap = resolve(merged.get("envmap"))
+        sweep = merged.get("sweep")
+        if sweep is not None and not Path(sweep).is_absolute():
+            sweep = str((p.parent / sweep).resolve())
+        if envmap is not None and not envmap.startswith("builtin:") \
+                and not Path(envmap).is_absolute() and (p.parent / envmap).is_dir():
+            envmap = str((p.parent / envmap).resolve())
+        library = "sweep" if sweep is not None else \
+            "folder" if envmap is not None and not envmap.startswith("builtin:") \
+            and Path(envmap).is_dir() else None
+        if library is None and merged.get("max_fraction") is not None:
+            raise ShrefInputError(f"{where(index, 'max_fraction')}: only a library check (a "
+                                  "sweep, or envmap naming a folder) has a fraction of maps", p)
+        if library == "folder" and merged.get("coefficients") is not None:
+            raise ShrefInputError(f"{where(index, 'coefficients')}: a folder of maps has no "
+                                  "single bake to check; drop coefficients or name one map", p)
         out.append(GateCheck(
             name=name,
             scene=resolve(merged.get("scene", "sphere")),
-            envmap=resolve(merged["envmap"]),
+            envmap=envmap or "",
             order=merged.get("order"),
             model=model,
             metric=merged["metric"],
@@ -226,8 +289,37 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             resolution=(96, 96) if resolution is None
             else _parse_resolution(resolution, where(index, "resolution"), p),
             line=headers[index] if index < len(headers) else 0,
+            sweep=sweep,
+            max_fraction=None if merged.get("max_fraction") is None
+            else float(merged["max_fraction"]),
+            prediction=merged.get("prediction"),
+            library=library,
+            given=frozenset(merged),
         ))
     return out
+
+
+def _check_library_keys(merged: dict, where, path) -> None:
+    """The keys of library checks: ``sweep`` xor ``envmap``, sweep-only selectors,
+    ``max_fraction`` in [0, 1] and only on a library."""
+    if "sweep" in merged and "envmap" in merged:
+        raise ShrefInputError(f"{where('sweep')}: give either envmap or sweep, not both", path)
+    if "sweep" in merged and merged.get("coefficients") is not None:
+        raise ShrefInputError(f"{where('coefficients')}: a sweep check reads shref's own "
+                              "predictions from the database; drop coefficients", path)
+    if "sweep" not in merged:
+        for key in _SWEEP_ONLY:
+            if key in merged:
+                raise ShrefInputError(f"{where(key)}: only a check with sweep = ... selects "
+                                      "a prediction by its key", path)
+    if "prediction" in merged and any(k in merged for k in ("order", "model", "window",
+                                                            "occlusion")):
+        raise ShrefInputError(f"{where('prediction')}: give either prediction or "
+                              "order/model/window/occlusion (the key names them), not both", path)
+    fraction = merged.get("max_fraction")
+    if fraction is not None and not 0 <= fraction <= 1:
+        raise ShrefInputError(f"{where('max_fraction')}: must be in [0, 1], got {fraction!r}",
+                              path)
 
 
 def _check_value(key: str, value: Any, where: str, path) -> None:

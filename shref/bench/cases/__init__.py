@@ -2,10 +2,11 @@
 
 Import order is run order: ``latlong_exact``, ``jit_first_call``, ``memory_large``,
 ``cubemap``, ``montecarlo``, ``reference_render``, ``occlusion_transfer``,
-``gi_reference``, ``cuda``, ``models_fit``.
+``gi_reference``, ``sweep_throughput``, ``cuda``, ``models_fit``.
 """
 
-from . import latlong, jit, memory, cubemap, montecarlo, reference, occlusion, cuda, models  # noqa: F401, I001
+from . import (  # noqa: F401, I001  (import order is run order)
+    latlong, jit, memory, cubemap, montecarlo, reference, occlusion, sweep, cuda, models)
 
 __all__ = ["latlong", "jit", "memory", "cubemap", "montecarlo", "reference", "occlusion",
-           "cuda", "models"]
+           "sweep", "cuda", "models"]

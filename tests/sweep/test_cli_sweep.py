@@ -1,0 +1,87 @@
+"""``shref sweep`` on the command line: exit codes, options passed to RunSettings, summary."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from shref.cli import main
+from shref.measure import RunSettings
+from shref.sweep import SweepDatabase
+
+from .conftest import rows_per_task
+
+TINY = ["--spp", "2", "--resolution", "8x8", "--orders", "0-2", "--scheduler", "serial",
+        "--no-progress"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["sweep", "-o", "x"], "name the maps"),
+    (["sweep", "builtin:constant"], "-o DIR is required"),
+    (["sweep", "builtin:constant", "-o", "x", "--scheduler", "mpi://x"], "--scheduler"),
+    (["sweep", "builtin:constant", "-o", "x", "--export", "r.xlsx"], "export format"),
+    (["sweep", "builtin:constant", "-o", "x", "--spp", "0"], "spp"),
+    (["sweep", "builtin:constant", "-o", "x", "--scenes", "nonesuch"], "nonesuch"),
+    (["sweep", "builtin:constant", "-o", "x", "--reference", "sideways"], "reference"),
+    (["sweep", "/no/such/map.exr", "-o", "x", "--scheduler", "serial"], "no such map"),
+    (["sweep", "builtin:constant", "-o", "x", "--scheduler", "serial", "--memory-limit", "1GiB"],
+     "--memory-limit is for"),
+])
+def test_bad_input_exits_2(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("option, value, field", [("--models", "zh3,sg", "models"),
+                                                 ("--occlusion", "ao", "occlusion")])
+def test_models_and_occlusion_reach_the_settings(tmp_path, capsys, option, value, field):
+    """Passed to RunSettings where it has the field (validated there), refused otherwise."""
+    has = field in {f.name for f in dataclasses.fields(RunSettings)}
+    out = tmp_path / "s"
+    rc = main(["sweep", "builtin:constant", "-o", str(out), option, value, *TINY])
+    if not has:
+        assert rc == 2
+        assert f"RunSettings has a {field!r} field" in capsys.readouterr().err
+        assert not out.exists()  # refused before anything ran
+        return
+    assert rc == 0, capsys.readouterr().err
+    import json
+
+    [task] = SweepDatabase(out, readonly=True).tasks()
+    expected = getattr(RunSettings(**{field: value}), field)
+    assert json.loads(task["settings_json"])[field] == list(expected)
+    rc = main(["sweep", "builtin:constant", "-o", str(tmp_path / "bad"), option, "nonesuch",
+               *TINY])
+    assert rc == 2 and "nonesuch" in capsys.readouterr().err
+
+
+def test_sweep_summary_and_export(tmp_path, capsys):
+    out = tmp_path / "s"
+    argv = ["sweep", "builtin:lobe?power=3&width=64", "--scenes", "sphere,occlusion",
+            "--reference", "shadowed", "-o", str(out), "--export", str(tmp_path / "r.csv"),
+            *TINY]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    rows = rows_per_task("sphere") + rows_per_task("occlusion")
+    assert "summary.html" in printed and f"exported {rows} rows" in printed
+    db = SweepDatabase(out, readonly=True)
+    assert {t["scene"] for t in db.tasks()} == {"sphere", "occlusion"}
+    assert db.runs()[0]["status"] == "finished" and db.runs()[0]["command"]
+    assert main(argv) == 0  # resumed: nothing to do
+    assert SweepDatabase(out, readonly=True).runs()[-1]["skipped"] == 2
+    (out / "summary.md").unlink()
+    assert main(["sweep", "--summary", str(out), "--tolerance", "0.5",
+                 "--export", str(tmp_path / "r.parquet")]) == 0
+    assert "(shadowed for most maps here" in (out / "summary.md").read_text()
+    assert (tmp_path / "r.parquet").stat().st_size > 0
+    assert main(["sweep", "--summary", str(tmp_path)]) == 2  # no database there
+
+
+def test_a_failed_task_exits_1(tmp_path, capsys):
+    bad = tmp_path / "bad.hdr"
+    bad.write_bytes(b"#?RADIANCE\n")
+    rc = main(["sweep", str(bad), "builtin:constant", "-o", str(tmp_path / "s"), *TINY])
+    assert rc == 1
+    assert "1 of 2 tasks failed" in capsys.readouterr().err
