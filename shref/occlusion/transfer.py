@@ -203,17 +203,59 @@ def channel_names(order: int, bounces: int, shadowed: bool) -> list[str]:
     return names
 
 
-def _define_class():
+def camera_side_normal(si):
+    """The shading normal of ``si`` turned to the side its ray came from."""
     import drjit as dr
     import mitsuba as mi
 
-    def camera_side_normal(si):
-        return dr.select(mi.Frame3f.cos_theta(si.wi) < 0.0, -si.sh_frame.n, si.sh_frame.n)
+    return dr.select(mi.Frame3f.cos_theta(si.wi) < 0.0, -si.sh_frame.n, si.sh_frame.n)
 
-    def cosine_direction(si, n, u):
-        w = mi.warp.square_to_cosine_hemisphere(u)
-        d = dr.fma(si.sh_frame.s, w.x, dr.fma(si.sh_frame.t, w.y, n * w.z))
-        return d, mi.warp.square_to_cosine_hemisphere_pdf(w) > 0.0
+
+def cosine_direction(si, n, u):
+    """(direction, valid) of the cosine-distributed sample ``u`` about ``n`` (± the
+    shading normal of ``si``, whose tangents it uses)."""
+    import drjit as dr
+    import mitsuba as mi
+
+    w = mi.warp.square_to_cosine_hemisphere(u)
+    d = dr.fma(si.sh_frame.s, w.x, dr.fma(si.sh_frame.t, w.y, n * w.z))
+    return d, mi.warp.square_to_cosine_hemisphere_pdf(w) > 0.0
+
+
+def escape_after_bounces(scene, si, alive, bounces: int, next_2d):
+    """(albedo product, direction) of the escape of a cosine-sampled diffuse path.
+
+    The path starts on the surface ``si`` (lanes ``alive``) and reflects, with each
+    surface's diffuse reflectance, for at most ``bounces`` bounces, drawing each
+    direction from ``next_2d(alive)`` (a Point2f); where it does not escape the scene
+    within them the weight is 0 (direction +z, unused). Shared by the occlusion pass and
+    :mod:`shref.occlusion.vertex`, so per-pixel and per-vertex transfer are one walk.
+    """
+    import drjit as dr
+    import mitsuba as mi
+
+    weight = mi.Color3f(0.0)
+    escape = mi.Vector3f(0.0, 0.0, 1.0)
+    if bounces == 0 or si is None:
+        return weight, escape
+    throughput = mi.Color3f(1.0)
+    alive = mi.Bool(alive)
+    for _ in range(bounces):
+        throughput = throughput * si.bsdf().eval_diffuse_reflectance(si, alive)
+        d, ok = cosine_direction(si, camera_side_normal(si), next_2d(alive))
+        alive &= ok
+        nxt = scene.ray_intersect(si.spawn_ray(d), alive)
+        escaped = alive & ~nxt.is_valid()
+        weight = dr.select(escaped, throughput, weight)
+        escape = dr.select(escaped, d, escape)
+        alive &= nxt.is_valid()
+        si = nxt
+    return weight, escape
+
+
+def _define_class():
+    import drjit as dr
+    import mitsuba as mi
 
     class OcclusionIntegrator(mi.SamplingIntegrator):
         """AO, bent normal and transfer channels (module docstring); RGB output 0.
@@ -264,36 +306,12 @@ def _define_class():
             if self.shadowed:
                 aovs += shadowed
             if self.bounces >= 0:
-                weight, escape = self._interreflect(scene, sampler, si_hit if want_hit else None,
-                                                    d, blocked)
+                weight, escape = escape_after_bounces(
+                    scene, si_hit if want_hit else None, blocked, self.bounces, sampler.next_2d)
                 y_e = real_sh_drjit(escape.x, escape.y, escape.z, self.order)
                 for t, ye in zip(shadowed, y_e, strict=True):
                     aovs += [dr.select(valid, dr.fma(weight[i], ye, t), 0.0) for i in range(3)]
             return mi.Color3f(0.0), valid, aovs
-
-        def _interreflect(self, scene, sampler, si, d, alive):
-            """(albedo product, direction) of the escape of a cosine-sampled path from
-            the surface ``si`` that blocked ``d``; weight 0 if it does not escape within
-            ``bounces`` reflections."""
-            weight = mi.Color3f(0.0)
-            escape = mi.Vector3f(0.0, 0.0, 1.0)
-            if self.bounces == 0 or si is None:
-                return weight, escape
-            throughput = mi.Color3f(1.0)
-            alive = mi.Bool(alive)
-            for _ in range(self.bounces):
-                bsdf = si.bsdf()
-                throughput = throughput * bsdf.eval_diffuse_reflectance(si, alive)
-                n = camera_side_normal(si)
-                d, ok = cosine_direction(si, n, sampler.next_2d(alive))
-                alive &= ok
-                nxt = scene.ray_intersect(si.spawn_ray(d), alive)
-                escaped = alive & ~nxt.is_valid()
-                weight = dr.select(escaped, throughput, weight)
-                escape = dr.select(escaped, d, escape)
-                alive &= nxt.is_valid()
-                si = nxt
-            return weight, escape
 
         def to_string(self):
             return (f"OcclusionIntegrator[order={self.order}, bounces={self.bounces}, "

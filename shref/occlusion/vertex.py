@@ -47,6 +47,7 @@ from ..reference.scenes import (
 )
 from ..sh.basis import band_of, real_sh_drjit
 from ..sh.irradiance import cosine_lobe_coefficients
+from .transfer import escape_after_bounces
 
 __all__ = ["vertex_occlusion", "write_vertex_ply", "VERTEX_FORMAT_ID"]
 
@@ -211,24 +212,9 @@ def _trace(scene, pos, nrm, *, order, bounces, samples, seed, offset, lobe, batc
                         for a, yn, yd in zip(lobe, y_n, y_d, strict=True)]
             outs += shadowed
         if order >= 0 and bounces >= 0:
-            weight = mi.Color3f(0.0)
-            escape = mi.Vector3f(0.0, 0.0, 1.0)
-            if bounces > 0:
-                alive = mi.Bool(blocked)
-                throughput = mi.Color3f(1.0)
-                for _ in range(bounces):
-                    throughput *= si.bsdf().eval_diffuse_reflectance(si, alive)
-                    n_b = dr.select(mi.Frame3f.cos_theta(si.wi) < 0.0, -si.sh_frame.n,
-                                    si.sh_frame.n)
-                    w = mi.warp.square_to_cosine_hemisphere(
-                        mi.Point2f(rng.next_float32(), rng.next_float32()))
-                    d_b = dr.fma(si.sh_frame.s, w.x, dr.fma(si.sh_frame.t, w.y, n_b * w.z))
-                    nxt = scene.ray_intersect(si.spawn_ray(d_b), alive)
-                    escaped = alive & ~nxt.is_valid()
-                    weight = dr.select(escaped, throughput, weight)
-                    escape = dr.select(escaped, d_b, escape)
-                    alive &= nxt.is_valid()
-                    si = nxt
+            weight, escape = escape_after_bounces(
+                scene, si if bounces > 0 else None, blocked, bounces,
+                lambda _alive, rng=rng: mi.Point2f(rng.next_float32(), rng.next_float32()))
             y_e = real_sh_drjit(escape.x, escape.y, escape.z, order)
             for t, ye in zip(shadowed, y_e, strict=True):
                 outs += [dr.fma(weight[i], ye, t) for i in range(3)]
