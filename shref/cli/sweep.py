@@ -10,7 +10,6 @@ backend, 130 interrupted (everything finished so far is kept).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 
 from ..errors import ShrefInputError
@@ -22,7 +21,7 @@ DEFAULT_SCENES = "sphere"
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``shref sweep`` and its options on the subcommand parsers ``sub``."""
-    from .common import add_envmap_options
+    from .common import add_envmap_options, add_models_option, add_occlusion_options
 
     p = sub.add_parser(
         "sweep", help="measure a library of maps on Dask into a database (resumable)",
@@ -39,17 +38,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenes", default=DEFAULT_SCENES,
                    help=f"comma-separated scenes (names or XML files; default {DEFAULT_SCENES})")
     p.add_argument("--orders", default="0-8", help="SH orders, e.g. 0-8 (default 0-8)")
-    p.add_argument("--models", default=None,
-                   help="lighting model specs measured beside SH, comma-separated, or none "
-                        "(RunSettings.models; default: shref's default set)")
-    p.add_argument("--occlusion", default=None,
-                   help="occlusion treatments: a comma list, all, auto or none "
-                        "(RunSettings.occlusion)")
+    add_models_option(p)
     p.add_argument("--gi", action="store_true",
                    help="also render the reference with interreflections (RunSettings.gi)")
-    p.add_argument("--reference", default=None,
-                   help="reference the recommendations judge against (RunSettings.reference; "
-                        "default: the settings' default)")
     p.add_argument("--window", default=None, help="also measure each order windowed")
     p.add_argument("--spp", type=int, default=256,
                    help="samples per pixel of each reference seed (default 256)")
@@ -79,6 +70,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-cache", action="store_true", help="do not use the render cache")
     p.add_argument("--no-summary", action="store_true", help="do not write the summary")
     p.add_argument("--no-progress", action="store_true", help="no progress display")
+    add_occlusion_options(p, occlusion="none")
     add_envmap_options(p)
     p.set_defaults(handler=run)
 
@@ -87,27 +79,14 @@ def _list(text: str | None) -> tuple[str, ...]:
     return tuple(x.strip() for x in (text or "").split(",") if x.strip())
 
 
-def _optional_fields(args: argparse.Namespace) -> dict:
-    """``models``/``occlusion``/``gi`` for RunSettings (validated there), only where this
-    shref's RunSettings has those fields: a clear error otherwise."""
-    from ..measure.settings import RunSettings
-
-    fields = {f.name for f in dataclasses.fields(RunSettings)}
-    out = {}
-    for option in ("models", "occlusion", "gi"):
-        value = getattr(args, option, None)
-        if value is None or value is False:
-            continue
-        if option not in fields:
-            raise ShrefInputError(
-                f"--{option} needs a shref whose RunSettings has a {option!r} field; this one "
-                f"(fields: {', '.join(sorted(fields))}) does not measure {option} yet")
-        out[option] = () if option == "models" and value.strip().lower() == "none" else value
-    return out
-
-
 def _settings(args: argparse.Namespace) -> list:
-    from .common import parse_orders, parse_resolution, settings_from_args
+    from .common import (
+        occlusion_fields,
+        parse_models,
+        parse_orders,
+        parse_resolution,
+        settings_from_args,
+    )
 
     scenes = _list(args.scenes)
     if not scenes:
@@ -115,9 +94,8 @@ def _settings(args: argparse.Namespace) -> list:
     fields = dict(orders=parse_orders(args.orders), spp=args.spp,
                   resolution=parse_resolution(args.resolution), seed=args.seed,
                   window=None if args.window in (None, "none") else args.window,
-                  cache=not args.no_cache, **_optional_fields(args))
-    if args.reference is not None:
-        fields["reference"] = args.reference
+                  cache=not args.no_cache, models=parse_models(args.models), gi=args.gi,
+                  **occlusion_fields(args))
     if args.metric is not None:
         fields["metric"] = args.metric
     if args.tolerance is not None:

@@ -33,8 +33,10 @@ import json
 from os import PathLike
 from pathlib import Path
 
+from ..errors import UnknownNameError
 from ..measure.names import JUDGED_BY, METRICS, metric_value
 from ..measure.recommend import recommend_cheapest
+from ..reference.result import REFERENCES
 from .database import SweepDatabase
 from .maps import display_names
 
@@ -134,7 +136,15 @@ class LibrarySummary:
 def library_summary(location: str | PathLike, *, metric: str | None = None,
                     tolerance: float | None = None,
                     reference: str | None = None) -> LibrarySummary:
-    """Read a sweep database (folder or file) and decide per map (module docstring)."""
+    """Read a sweep database (folder or file) and decide per map (module docstring).
+
+    ``reference`` overrides every task's decision reference; None or ``"auto"`` keeps
+    each task's own (what ``auto`` resolved to on that map's render).
+    """
+    if reference == "auto":
+        reference = None
+    if reference is not None and reference not in REFERENCES:
+        raise UnknownNameError("reference", reference, [*REFERENCES, "auto"])
     if metric is not None:
         METRICS.validate(metric)
     if tolerance is not None and not tolerance > 0:

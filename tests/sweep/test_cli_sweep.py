@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import pytest
 
 from shref.cli import main
-from shref.measure import RunSettings
 from shref.sweep import SweepDatabase
 
 from .conftest import rows_per_task
@@ -34,27 +31,38 @@ def test_bad_input_exits_2(tmp_path, monkeypatch, capsys, argv, message):
     assert message in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("option, value, field", [("--models", "zh3,sg", "models"),
-                                                 ("--occlusion", "ao", "occlusion")])
-def test_models_and_occlusion_reach_the_settings(tmp_path, capsys, option, value, field):
-    """Passed to RunSettings where it has the field (validated there), refused otherwise."""
-    has = field in {f.name for f in dataclasses.fields(RunSettings)}
-    out = tmp_path / "s"
-    rc = main(["sweep", "builtin:constant", "-o", str(out), option, value, *TINY])
-    if not has:
-        assert rc == 2
-        assert f"RunSettings has a {field!r} field" in capsys.readouterr().err
-        assert not out.exists()  # refused before anything ran
-        return
-    assert rc == 0, capsys.readouterr().err
+@pytest.mark.parametrize("option, value, field, stored, bad, message", [
+    ("--models", "zh3,sg", "models", ["zh3", "sg"], "nonesuch",
+     "unknown lighting model 'nonesuch'"),
+    ("--models", "none", "models", [], None, None),
+    ("--occlusion", "ao", "occlusion", ["ao"], "nonesuch",
+     "unknown occlusion treatment 'nonesuch'"),
+    ("--occlusion", "auto", "occlusion", "auto", None, None),
+    ("--albedo", "0.5", "gi_albedo", 0.5, "1.5", "GI albedo must be in (0, 1]"),
+    ("--gi-max-depth", "4", "gi_max_depth", 4, "1", "GI max depth must be an integer"),
+])
+def test_report_options_reach_the_settings(tmp_path, capsys, option, value, field, stored, bad,
+                                           message):
+    """The options shared with ``shref report`` land in each task's RunSettings as
+    RunSettings normalises them; a bad value is refused there (exit 2, nothing written)."""
     import json
 
+    out = tmp_path / "s"
+    rc = main(["sweep", "builtin:constant", "-o", str(out), option, value, *TINY])
+    assert rc == 0, capsys.readouterr().err
     [task] = SweepDatabase(out, readonly=True).tasks()
-    expected = getattr(RunSettings(**{field: value}), field)
-    assert json.loads(task["settings_json"])[field] == list(expected)
-    rc = main(["sweep", "builtin:constant", "-o", str(tmp_path / "bad"), option, "nonesuch",
-               *TINY])
-    assert rc == 2 and "nonesuch" in capsys.readouterr().err
+    assert json.loads(task["settings_json"])[field] == stored
+    if bad is not None:
+        rc = main(["sweep", "builtin:constant", "-o", str(tmp_path / "bad"), option, bad, *TINY])
+        assert rc == 2 and message in capsys.readouterr().err
+        assert not (tmp_path / "bad").exists()
+
+
+def test_summary_reference_is_validated(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert main(["sweep", "builtin:constant", "-o", str(out), *TINY]) == 0
+    assert main(["sweep", "--summary", str(out), "--reference", "sideways"]) == 2
+    assert "sideways" in capsys.readouterr().err
 
 
 def test_sweep_summary_and_export(tmp_path, capsys):
