@@ -70,7 +70,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-cache", action="store_true", help="do not use the render cache")
     p.add_argument("--no-summary", action="store_true", help="do not write the summary")
     p.add_argument("--no-progress", action="store_true", help="no progress display")
-    add_occlusion_options(p, occlusion="none")
+    add_occlusion_options(p)
     add_envmap_options(p)
     p.set_defaults(handler=run)
 

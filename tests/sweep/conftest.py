@@ -25,12 +25,14 @@ def tiny_settings(scene: str = "sphere", **changes) -> RunSettings:
 
 
 @functools.lru_cache
-def rows_per_task(scene: str = "sphere") -> int:
-    """Rows one tiny task stores: its predictions (SH orders and the default lighting
-    models) × the references its render holds, counted from shref.measure itself."""
+def rows_per_task(scene: str = "sphere", occlusion: str | tuple = ()) -> int:
+    """Rows one tiny task stores: its predictions (SH orders, the default lighting models
+    and the ``occlusion`` treatments: RunSettings' default none, ``shref sweep``'s auto)
+    × the references its render holds, counted from shref.measure itself."""
     from shref.measure import measure
 
-    m = measure(tiny_settings(scene, envmap=lobe_maps(1)[0]), progress=False)
+    m = measure(tiny_settings(scene, envmap=lobe_maps(1)[0], occlusion=occlusion),
+                progress=False)
     return len(m.predictions) * len(m.references)
 
 

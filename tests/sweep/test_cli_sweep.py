@@ -72,7 +72,9 @@ def test_sweep_summary_and_export(tmp_path, capsys):
             *TINY]
     assert main(argv) == 0
     printed = capsys.readouterr().out
-    rows = rows_per_task("sphere") + rows_per_task("occlusion")
+    # the CLI's --occlusion auto: treatments on the occlusion scene, none on the sphere
+    rows = rows_per_task("sphere", "auto") + rows_per_task("occlusion", "auto")
+    assert rows_per_task("occlusion", "auto") > rows_per_task("occlusion")
     assert "summary.html" in printed and f"exported {rows} rows" in printed
     db = SweepDatabase(out, readonly=True)
     assert {t["scene"] for t in db.tasks()} == {"sphere", "occlusion"}

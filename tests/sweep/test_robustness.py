@@ -153,8 +153,10 @@ def _intact(out, done_before: list[dict]) -> SweepDatabase:
     now = {t["task_key"]: t for t in db.tasks(status="done")}
     for t in done_before:  # committed tasks are all there, untouched
         assert now[t["task_key"]]["finished_utc"] == t["finished_utc"]
+        occlusion = json.loads(t["settings_json"])["occlusion"]  # "auto" from the CLI
         assert len(list(db.results(where="task_key = ?", args=(t["task_key"],)))) == \
-            rows_per_task(t["scene"])
+            rows_per_task(t["scene"], occlusion if isinstance(occlusion, str) else
+                          tuple(occlusion))
     return db
 
 
@@ -193,4 +195,4 @@ def test_ctrl_c_and_kill_9_of_the_client_lose_nothing(dask_cluster, tmp_path):
         "finished", planned - len(after_kill), len(after_kill), 0)
     assert len(db.tasks(status="done")) == planned
     assert db.execute("SELECT COUNT(*) FROM rows")[0][0] == \
-        len(maps) * sum(map(rows_per_task, SCENES))
+        len(maps) * sum(rows_per_task(scene, "auto") for scene in SCENES)  # the CLI's default
