@@ -7,12 +7,13 @@ small sun and texel noise, so that it neither compresses to nothing nor is band-
 is written as an OpenEXR file (float32 RGB, ZIP), then measured by one sweep task
 (:func:`shref.sweep.task.run_task`: hash, read, project, render, measure) at shref
 sweep's default settings (``--scene``, default sphere; 256 spp × 2 seeds, 256×256, SH
-orders 0–8, render cache off) in a **fresh process** with one Dr.Jit thread, as one
-worker of ``--scheduler local`` runs it. Reported per size: the file size, the task's
-parts (seconds) and the process's peak resident memory (``ru_maxrss``, which includes
-the ~0.3 GiB of Python, Mitsuba and Dr.Jit themselves). Sizes whose peak would not fit
-next to the machine's other work (available memory < 3× the map's float32 size + 2 GiB)
-are skipped, said so.
+orders 0–8, the default lighting models, ``--occlusion auto``: the occlusion treatments
+where the render shows occlusion, none on the convex sphere; render cache off) in a
+**fresh process** with one Dr.Jit thread, as one worker of ``--scheduler local`` runs
+it. Reported per size: the file size, the task's parts (seconds) and the process's peak
+resident memory (``ru_maxrss``, which includes the ~0.3 GiB of Python, Mitsuba and
+Dr.Jit themselves). Sizes whose peak would not fit next to the machine's other work
+(available memory < 3× the map's float32 size + 2 GiB) are skipped, said so.
 
 Writes ``task_cost.json`` and ``task_cost.md`` (``task_cost_SCENE.*`` for another
 scene); ``docs/scaling.md`` quotes them.
@@ -38,7 +39,7 @@ from shref._backend import select_variant
 select_variant("llvm_ad_rgb")
 from shref.measure import RunSettings
 from shref.sweep.task import SweepTask, run_task, settings_key
-s = RunSettings(scene=sys.argv[2], envmap=sys.argv[1], cache=False)
+s = RunSettings(scene=sys.argv[2], envmap=sys.argv[1], cache=False, occlusion="auto")
 t0 = time.perf_counter()
 r = run_task(SweepTask(settings=s, settings_key=settings_key(s)), drjit_threads=1)
 wall = time.perf_counter() - t0
@@ -114,7 +115,8 @@ def main() -> int:
     doc = {"script": "benchmarks/sweep_task_cost.py", "variant": "llvm_ad_rgb",
            "drjit_threads": 1, "cpu": os.cpu_count(),
            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-           "settings": f"{args.scene}, 256 spp x 2 seeds, 256x256, orders 0-8, cache off",
+           "settings": f"{args.scene}, 256 spp x 2 seeds, 256x256, orders 0-8, occlusion auto, "
+                       "cache off",
            "rows": rows}
     stem = "task_cost" if args.scene == "sphere" else f"task_cost_{args.scene}"
     (out / f"{stem}.json").write_text(json.dumps(doc, indent=1) + "\n")

@@ -718,9 +718,14 @@ def sweep_throughput(src: Sources) -> str:
 
 
 def _projection(src: Sources) -> tuple[list[dict], float, dict]:
-    """Per map size: core-seconds of a map's 3 tasks, memory; and the concurrency factor."""
+    """Per map size: core-seconds of a map's 3 tasks, memory; and the concurrency factor.
+
+    Memory per worker is the sphere's peak at that size plus the most any scene adds to
+    it at 1K (the occlusion pass's buffers, which depend on the render, not the map)."""
     sphere = _cost_rows(src)
     base = {scene: _cpu(_cost_rows(src, scene)["1024x512"]) for scene in PROJECTION_SCENES}
+    scene_mib = max(_cost_rows(src, scene)["1024x512"]["peak_rss_mib"]
+                    for scene in PROJECTION_SCENES) - sphere["1024x512"]["peak_rss_mib"]
     rows = _sweep_rows(src)
     kappa = rows["local"]["cpu_s_per_task"] / rows.get(
         "serial_1_thread", rows["serial"])["cpu_s_per_task"]
@@ -728,7 +733,8 @@ def _projection(src: Sources) -> tuple[list[dict], float, dict]:
     for size, r in sphere.items():
         extra = _cpu(r) - base["sphere"]  # what the larger map adds, per task
         core_s = sum(base.values()) + len(PROJECTION_SCENES) * extra
-        out.append({"size": size, "core_s": core_s, "peak_gib": r["peak_rss_mib"] / 1024,
+        out.append({"size": size, "core_s": core_s,
+                    "peak_gib": (r["peak_rss_mib"] + scene_mib) / 1024,
                     "task_s": r["task_s"], "render_s": r["render_s"]})
     return out, kappa, base
 
