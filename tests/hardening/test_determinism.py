@@ -87,18 +87,17 @@ def test_report_metrics_bit_identical(tmp_path):
     equal float64), and so are the reference renders' EXR channels."""
     import json
 
-
-
-    outs = []
-    for run in range(2):
-        out = tmp_path / f"r{run}"
-        subprocess.run([sys.executable, "-m", "shref", "report", "occlusion", "--envmap",
-                        "builtin:sun_sky", "--orders", "0-3", "--spp", "4", "--resolution",
-                        "24x16", "--seed", "7", "--no-cache", "--no-progress", "-o", str(out)],
-                       env={**os.environ, "PYTHONPATH": str(REPO),
-                            "SHREF_CACHE_DIR": str(tmp_path / "cache")},
-                       check=True, stdout=subprocess.DEVNULL)
-        outs.append(out)
+    # the two processes run side by side: equal numbers also under the other's load
+    outs = [tmp_path / f"r{run}" for run in range(2)]
+    procs = [subprocess.Popen([sys.executable, "-m", "shref", "report", "occlusion", "--envmap",
+                               "builtin:sun_sky", "--orders", "0-3", "--spp", "4",
+                               "--resolution", "24x16", "--seed", "7", "--no-cache",
+                               "--no-progress", "-o", str(out)],
+                              env={**os.environ, "PYTHONPATH": str(REPO),
+                                   "SHREF_CACHE_DIR": str(tmp_path / "cache")},
+                              stdout=subprocess.DEVNULL)
+             for out in outs]
+    assert [p.wait(timeout=600) for p in procs] == [0, 0]
     a, b = (_report_numbers(o) for o in outs)
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
     assert a["per_order"], "no per-order metrics to compare"
