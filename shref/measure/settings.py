@@ -92,7 +92,9 @@ class RunSettings:
         Occlusion treatments (:data:`shref.occlusion.TREATMENTS`) to measure on top of
         every SH order: names, ``"all"``, ``"none"`` (``()``, the default) or ``"auto"``
         (all of them when the render shows occlusion, none on a convex view). Each adds
-        predictions with ``treatment`` set, measured against every reference.
+        predictions with ``treatment`` set, measured against every reference. The
+        command line (``shref report``, ``shref sweep``) defaults to ``"auto"``; this API
+        keeps the cheaper ``()`` (no occlusion pass).
     gi
         Also render the GI reference (always when ``reference == "gi"`` or the
         ``prt-interreflected`` treatment is measured).
