@@ -36,6 +36,14 @@ code{background:#f3f3f3;padding:0 3px}
 """
 
 
+def _error_images(images: dict, prefix: str, name, what: str) -> list[str]:
+    """The signed and relative error maps of one prediction (roles
+    ``{prefix}{kind}/{ref}/{name}``) against each reference that has them, as ``<img>``."""
+    roles = [(f"{prefix}{kind}/{ref}/{name}", f"{kind} error vs {ref}, {what}")
+             for ref in ("unshadowed", "shadowed") for kind in ("signed", "relative")]
+    return [_img(images[role], alt) for role, alt in roles if role in images]
+
+
 def _img(png: bytes, alt: str, caption: str | None = None, *, pixels: bool = False) -> str:
     data = base64.b64encode(png).decode("ascii")
     cls = ' class="px"' if pixels else ""
@@ -142,22 +150,14 @@ def render_html(doc: dict, images: dict) -> str:
                          f"{entry['floats']} floats</h3><div class=\"row\">")
             parts.append(_img(images[f"model/{slug}"], entry["label"],
                               f"{entry['label']}: reconstruction", pixels=True))
-            for ref in ("unshadowed", "shadowed"):
-                for kind in ("signed", "relative"):
-                    role = f"model_{kind}/{ref}/{slug}"
-                    if role in images:
-                        parts.append(_img(images[role], f"{kind} error vs {ref}, {entry['spec']}"))
+            parts += _error_images(images, "model_", slug, entry["spec"])
             parts.append("</div>")
     parts.append("<h2>SH reconstructions and error maps</h2>")
     for L in doc["orders"]:
         parts.append(f"<h3>Order {L}</h3><div class=\"row\">")
         parts.append(_img(images[f"sh/{L}"], f"SH order {L}", f"SH reconstruction, order {L}",
                           pixels=True))
-        for ref in ("unshadowed", "shadowed"):
-            for kind in ("signed", "relative"):
-                key = f"{kind}/{ref}/{L}"
-                if key in images:
-                    parts.append(_img(images[key], f"{kind} error vs {ref}, order {L}"))
+        parts += _error_images(images, "", L, f"order {L}")
         parts.append("</div>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
