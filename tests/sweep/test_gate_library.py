@@ -154,31 +154,18 @@ def test_several_settings_of_a_scene_must_be_chosen(built_sweep, tmp_path):
         library_values(folder, scene="sphere", metric="rel_rmse", order=7)
 
 
-@pytest.mark.parametrize("extra, message", [
-    ('envmap = "builtin:constant"', "either envmap or sweep"),
-    ('max_fraction = 1.5', r"must be in \[0, 1\]"),
-    ('coefficients = "x.json"', "drop coefficients"),
-    ('prediction = "sh:2"', "either prediction or order"),
+@pytest.mark.parametrize("source, extra, message", [
+    ('sweep = "s"', 'envmap = "builtin:constant"', "either envmap or sweep"),
+    ('sweep = "s"', 'max_fraction = 1.5', r"must be in \[0, 1\]"),
+    ('sweep = "s"', 'coefficients = "x.json"', "drop coefficients"),
+    ('sweep = "s"', 'prediction = "sh:2"', "either prediction or order"),
+    # library keys on a single-map check
+    ('envmap = "builtin:constant"', 'prediction = "sh:2"', "only a check with sweep"),
+    ('envmap = "builtin:constant"', 'max_fraction = 0.1', "only a library check"),
 ])
-def test_bad_library_checks(tmp_path, extra, message):
+def test_bad_library_checks(tmp_path, source, extra, message):
     body = f"""[[check]]
-sweep = "s"
-order = 2
-metric = "rel_rmse"
-threshold = 0.1
-{extra}
-"""
-    with pytest.raises(ShrefInputError, match=message):
-        read_gate_file(_gate(tmp_path, body))
-
-
-@pytest.mark.parametrize("extra, message", [
-    ('prediction = "sh:2"', "only a check with sweep"),
-    ('max_fraction = 0.1', "only a library check"),
-])
-def test_library_keys_on_a_single_map_check(tmp_path, extra, message):
-    body = f"""[[check]]
-envmap = "builtin:constant"
+{source}
 order = 2
 metric = "rel_rmse"
 threshold = 0.1
