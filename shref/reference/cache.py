@@ -71,11 +71,12 @@ CHANNELS_VERSION = 2
 
 
 def render_key(scene_path: str | PathLike, envmap, *, basis_order, spp, resolution, seed,
-               variant, extra: dict | None = None) -> str:
+               variant, extra: dict | None = None, estimator: dict | None = None) -> str:
     """The cache key (hex SHA-256) of a render; see the module docstring.
 
     ``extra`` holds what else a kind of render depends on (the GI reference: its
     integrator, maximum depth and albedo); None for the reference render itself.
+    ``estimator`` is the direct render's estimator (name and control order).
     """
     scene_path = Path(scene_path)
     files = {}
@@ -94,6 +95,8 @@ def render_key(scene_path: str | PathLike, envmap, *, basis_order, spp, resoluti
     }
     if extra is not None:
         doc["extra"] = extra
+    if estimator is not None:
+        doc["estimator"] = estimator
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 

@@ -57,6 +57,7 @@ References
 from __future__ import annotations
 
 from ..sh.basis import real_sh_drjit
+from .control import Control, control_terms
 from .render_file import basis_channel_names
 
 __all__ = [
@@ -105,15 +106,19 @@ def _define_class():
             super().__init__(props)
             order = props.get("basis_order", -1) if "basis_order" in props else -1
             self.basis_order = int(order)
+            #: :class:`~shref.reference.control.Control` of the ``cv`` estimator, or
+            #: None (``plain``); set by :func:`make_integrator`.
+            self.control = None
+            self.control_coefficients = None
 
         def aov_names(self):
             return channel_layout(self.basis_order)
 
-        def _basis_channels(self, n):
-            """(basis_order+1)² Floats: Y_k(n), shref's basis in the identity frame."""
-            if self.basis_order < 0:
-                return []
-            return list(real_sh_drjit(n.x, n.y, n.z, self.basis_order))
+        def _basis(self, n):
+            """Y_k(n), shref's basis in the identity frame, for k < (L+1)², L the larger
+            of the basis order and the control order (one evaluation serves both)."""
+            order = max(self.basis_order, -1 if self.control is None else self.control.order)
+            return [] if order < 0 else list(real_sh_drjit(n.x, n.y, n.z, order))
 
         def sample(self, scene, sampler, ray, medium=None, active=True):
             si = scene.ray_intersect(ray, active)
@@ -169,19 +174,32 @@ def _define_class():
                                    bs_weight * radiance * _mis_power(bs.pdf, emitter_pdf), 0.0)
             unshadowed_b = dr.select(active_b, radiance * _mis_power(pdf_u, emitter_pdf), 0.0)
 
-            shadowed = dr.select(valid, shadowed_e + shadowed_b, 0.0)
-            unshadowed = dr.select(valid, unshadowed_e + unshadowed_b, 0.0)
+            shadowed = shadowed_e + shadowed_b
+            unshadowed = unshadowed_e + unshadowed_b
+            basis = self._basis(n)
+            if self.control is not None:  # the cv estimator (shref.reference.control)
+                correction = control_terms(
+                    self.control, self.control_coefficients, n, basis,
+                    ds.d, dr.select(active_e, mis_ue, 0.0), emitter_weight,
+                    d, dr.select(active_b, _mis_power(pdf_u, emitter_pdf) / pdf_u, 0.0),
+                    radiance)
+                correction = mi.Color3f(*correction)
+                shadowed, unshadowed = shadowed + correction, unshadowed + correction
+            shadowed = dr.select(valid, shadowed, 0.0)
+            unshadowed = dr.select(valid, unshadowed, 0.0)
             aovs = [unshadowed[0], unshadowed[1], unshadowed[2]]
             aovs += [shadowed[i] * shadowed[i] for i in range(3)]
             aovs += [unshadowed[i] * unshadowed[i] for i in range(3)]
             aovs += [dr.select(valid, n[i], 0.0) for i in range(3)]
             aovs += [dr.select(valid, 1.0 - occluded, 0.0)]
             aovs += [dr.select(valid, occluded * d[i], 0.0) for i in range(3)]
-            aovs += [dr.select(valid, v, 0.0) for v in self._basis_channels(n)]
+            aovs += [dr.select(valid, v, 0.0) for v in basis[:(self.basis_order + 1) ** 2]]
             return shadowed, valid, aovs
 
         def to_string(self):
-            return f"ShrefReferenceIntegrator[basis_order={self.basis_order}]"
+            estimator = "plain" if self.control is None else \
+                f"cv, control_order={self.control.order}"
+            return f"ShrefReferenceIntegrator[basis_order={self.basis_order}, {estimator}]"
 
     return ShrefReferenceIntegrator
 
@@ -198,9 +216,15 @@ def register() -> None:
     _registered.add(variant)
 
 
-def make_integrator(basis_order: int = -1):
-    """A ready ``shref_reference`` integrator with SH basis channels up to ``basis_order``."""
+def make_integrator(basis_order: int = -1, control: Control | None = None):
+    """A ready ``shref_reference`` integrator with SH basis channels up to ``basis_order``,
+    estimating with ``control`` (the ``cv`` estimator, :mod:`~shref.reference.control`) or
+    plainly (None)."""
     import mitsuba as mi
 
     register()
-    return mi.load_dict({"type": INTEGRATOR_NAME, "basis_order": int(basis_order)})
+    integrator = mi.load_dict({"type": INTEGRATOR_NAME, "basis_order": int(basis_order)})
+    if control is not None:
+        integrator.control = control
+        integrator.control_coefficients = control.drjit_coefficients()
+    return integrator

@@ -31,6 +31,7 @@ from ..limits import check_render_pixels, check_render_values, check_spp
 from ..sh.coefficients import SHREF_CONVENTION, SHCoefficients
 from ..sh.orders import check_order
 from .cache import RenderCache, render_key
+from .control import DEFAULT_CONTROL_ORDER, DEFAULT_ESTIMATOR, Control, check_estimator
 from .gi import GISettings, make_gi_integrator
 from .integrator import INTEGRATOR_NAME, channel_layout, make_integrator
 from .render_file import read_render_directory, write_render_directory
@@ -136,7 +137,9 @@ def render_reference(scene: str | PathLike, envmap: RenderedMap | EnvMap,
                      orders: Iterable[int] = (), basis_order: int | None = None,
                      spp: int = 64, resolution: tuple[int, int] | None = None,
                      seed: int = 0, cache: bool = True,
-                     progress: bool = True, gi: GISettings | None = None) -> ReferenceRender:
+                     progress: bool = True, gi: GISettings | None = None,
+                     estimator: str = DEFAULT_ESTIMATOR,
+                     control_order: int = DEFAULT_CONTROL_ORDER) -> ReferenceRender:
     """Render the reference channels of ``scene`` under ``envmap``: two independent seeds.
 
     Parameters
@@ -172,6 +175,12 @@ def render_reference(scene: str | PathLike, envmap: RenderedMap | EnvMap,
         Also render the GI reference (:mod:`~shref.reference.gi`) with these settings:
         two renders with the seeds of the direct ones (so the same camera rays), cached
         as an entry of its own; ``None``: no GI reference.
+    estimator
+        ``"cv"`` (default): the band-limited-kernel control variate, unbiased, with far
+        less variance; ``"plain"``: Mitsuba's ``direct`` estimator
+        (:mod:`~shref.reference.control`). The GI reference is always plain.
+    control_order
+        K of the ``cv`` control (ignored by ``plain``).
 
     Returns
     -------
@@ -198,17 +207,21 @@ def render_reference(scene: str | PathLike, envmap: RenderedMap | EnvMap,
                                       1, 16384) for v in resolution)
         check_render_pixels(*resolution)
     path = resolve_scene(scene)
+    estimator = check_estimator(estimator)
+    control_order = check_order(control_order) if estimator == "cv" else None
 
     key = None
     if cache:
         store = RenderCache()
         key = render_key(path, rendered, basis_order=basis_order, spp=spp,
-                         resolution=resolution, seed=seed, variant=variant)
+                         resolution=resolution, seed=seed, variant=variant,
+                         estimator=_estimator_json(estimator, control_order))
         result = store.get(key)
     if not cache or result is None:
+        control = None if estimator == "plain" else Control.of(rendered, control_order)
         result = _render_moments(scene, path, rendered, basis_order=basis_order, spp=spp,
                                  resolution=resolution, seed=seed, variant=variant,
-                                 progress=progress)
+                                 progress=progress, control=control)
         _check_finite(result, rendered)  # before it is cached or measured
         if cache:
             _store(store, key, result)
@@ -216,6 +229,14 @@ def render_reference(scene: str | PathLike, envmap: RenderedMap | EnvMap,
         result = _attach_gi(result, path, rendered, gi, resolution=resolution,
                             variant=variant, cache=cache, progress=progress)
     return attach_sh_images(result, sh, orders)
+
+
+def _estimator_json(estimator: str, control_order: int | None) -> dict:
+    """What a render records (and its cache key holds) of its estimator."""
+    doc = {"estimator": estimator}
+    if control_order is not None:
+        doc["control_order"] = control_order
+    return doc
 
 
 def _check_finite(render, rendered: RenderedMap) -> None:
@@ -362,14 +383,15 @@ def _render_gi(path: Path, rendered: RenderedMap, gi: GISettings, meta: dict, *,
 
 
 def _render_moments(scene, path: Path, rendered: RenderedMap, *, basis_order: int, spp: int,
-                    resolution, seed: int, variant: str, progress: bool) -> ReferenceRender:
+                    resolution, seed: int, variant: str, progress: bool,
+                    control: Control | None = None) -> ReferenceRender:
     """The two renders with basis moments, no SH images (what the cache stores)."""
     mi_scene = load_scene(path, rendered, resolution=resolution)
     width, height = (int(v) for v in mi_scene.sensors()[0].film().size())
     check_render_pixels(width, height, path=path)  # a user scene's own film size
     names = ["R", "G", "B", "A"] + channel_layout(-1)  # the basis channels come after
     check_render_values(width, height, len(names) + (basis_order + 1) ** 2, path=path)
-    integrator = make_integrator(basis_order)
+    integrator = make_integrator(basis_order, control)
     passes = _split_passes(spp, width * height)
 
     from tqdm import tqdm
@@ -429,6 +451,8 @@ def _render_moments(scene, path: Path, rendered: RenderedMap, *, basis_order: in
         "passes_spp": passes,
         "basis_order": basis_order,
         "integrator": INTEGRATOR_NAME,
+        **_estimator_json("plain" if control is None else "cv",
+                          None if control is None else control.order),
         "pixel_filter": "box",
         "variant": variant,
         "render_seconds": round(seconds, 4),
@@ -445,7 +469,8 @@ def _render_moments(scene, path: Path, rendered: RenderedMap, *, basis_order: in
             "sh": "order-L SH reconstruction of E/pi, sum_k c'_k basis_k with c' the "
                   "E/pi coefficients in the identity frame (= the mean over the samples "
                   "of the reconstruction at each sample's shading normal)",
-            "variance": "per-render variance of the pixel mean, (m2 - m1^2)/(spp - 1)",
+            "variance": "per-render variance of the pixel mean, (m2 - m1^2)/(spp - 1), "
+                        "of the estimator used (`estimator`)",
             "ao": "ambient occlusion: mean over both renders' samples of 1 - O, O = 1 when "
                   "the BSDF-sampled (cosine) direction is blocked; AO/mask = (1/pi) "
                   "int V max(0, n.w) dw",

@@ -1,0 +1,190 @@
+"""The reference's estimators: ``plain`` Monte Carlo and a band-limited-kernel control variate.
+
+Both estimate, per camera sample with shading normal n, the same integrals (E/π):
+
+    U(n) = (1/π) ∫ L(ω) max(0, n·ω) dω            (``unshadowed``)
+    S(n) = (1/π) ∫ L(ω) V(ω) max(0, n·ω) dω       (``shadowed``)
+
+from one emitter sample and one cosine (BSDF) sample combined with the power heuristic
+(:mod:`~shref.reference.integrator`). Write MC[f] for that two-sample MIS estimate of
+∫ f dω; it is unbiased for any f that is zero wherever neither technique can sample
+(emitter sampling covers every direction where L > 0, cosine sampling the upper
+hemisphere).
+
+``plain``
+    U ≈ MC[L cos⁺/π], S ≈ MC[L V cos⁺/π]: what Mitsuba's ``direct`` integrator computes.
+``cv`` (control variate, control order K)
+    The clamped cosine is replaced, inside the control, by its band-limited part
+
+        κ_K(x) = Σ_{l ≤ K} Â_l (2l + 1) / (4π²) P_l(x),
+
+    the order-K truncation of the Legendre series of max(0, x)/π (Â_l the
+    clamped-cosine factors of :func:`shref.sh.irradiance.cosine_lobe_coefficients`).
+    Its integral against the map is known exactly: by the addition theorem,
+
+        G_K(n) = ∫ L(ω) κ_K(n·ω) dω = Σ_{l ≤ K} (Â_l/π) Σ_m L_lm Y_lm(n),
+
+    the order-K E/π reconstruction of the map's **exact** SH coefficients L_lm (shref's
+    quadrature of the bilinear map Mitsuba renders, :class:`~shref.envmap.rendered.
+    RenderedMap`). The estimators are
+
+        U_cv = MC[L cos⁺/π] − MC[L κ_K(n·ω)] + G_K(n)
+        S_cv = MC[L V cos⁺/π] − MC[L κ_K(n·ω)] + G_K(n)
+
+    on the **same** two samples and weights. E[MC[L κ_K]] = G_K(n) exactly (κ_K is
+    sampled by the emitter technique below the horizon, where cosine sampling has no
+    density, and the MIS weights there are 1), so both are **unbiased** for every K and
+    every map; only the variance changes. The residual integrand of U_cv is
+    L(ω) (cos⁺(n·ω)/π − κ_K(n·ω)): the map times the truncation error of the cosine
+    kernel, which is small everywhere and has the map as a factor, so the importance
+    sampling that suits L suits it too. (A control built from the map's own SH, L_K(ω),
+    has neither property: it rings where the map is dark and the emitter rarely
+    samples, and raised the per-sample variance of the sphere under ``builtin:sunsky``
+    2× to 48× for K = 0..8 when measured.) S_cv differs from U_cv by the blocked light
+    MC[L (1 − V) cos⁺/π] only, so on a convex object (nothing blocked) S_cv = U_cv
+    sample by sample, and what remains of the variance is that of the kernel residual
+    and of G_K over the pixel's footprint.
+
+    Measured per-sample variance relative to ``plain`` (K = 8, 64², 64 spp): sphere
+    1/837 (``builtin:sunsky``), 1/1120 (venice_sunset_1k), 1/1020 (rooitou_park_1k);
+    occlusion scene, unshadowed 1/276 and 1/54, shadowed 1/4.3 and 1/5.9 (venice,
+    rooitou): there the blocked light carries the variance, which the control does not
+    touch. The derivation and the benchmark are in docs/reference.md.
+
+Both keep the two independent seeds of the reference, so the noise correction
+(mean((s − a)(s − b))) and its bounds hold unchanged: the per-sample second moments the
+integrator writes are those of the estimator used.
+
+References
+----------
+.. [1] R. Ramamoorthi and P. Hanrahan, "An Efficient Representation for Irradiance
+       Environment Maps", SIGGRAPH 2001 (Â_l; the addition theorem gives G_K).
+.. [2] A. B. Owen, "Monte Carlo theory, methods and examples", 2013, ch. 8.9 (control
+       variates: an exactly integrable g on the same samples, coefficient 1).
+.. [3] E. Veach, "Robust Monte Carlo Methods for Light Transport Simulation", 1997,
+       ch. 9 (MIS: unbiased when the weights sum to 1 wherever f ≠ 0).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..errors import UnknownNameError
+from ..sh.irradiance import cosine_lobe_coefficients
+from ..sh.orders import check_order
+
+__all__ = ["ESTIMATORS", "DEFAULT_ESTIMATOR", "DEFAULT_CONTROL_ORDER", "Control",
+           "check_estimator", "kernel_weights"]
+
+#: The reference's estimators: name -> what it is.
+ESTIMATORS = {
+    "plain": "two-sample MIS Monte Carlo of the clamped cosine (Mitsuba's `direct`)",
+    "cv": "the same samples with the band-limited cosine kernel kappa_K as a control "
+          "variate, its exact integral G_K(n) from the map's exact SH added back "
+          "(unbiased; see shref.reference.control)",
+}
+#: The estimator a render uses when none is named.
+DEFAULT_ESTIMATOR = "cv"
+#: Control order K of ``cv``: K = 8 removed 99.9 % of the per-sample variance on the
+#: sphere under three maps (K = 2: 98.7 %, K = 16: 99.94 %; module docstring), while the
+#: kernel's per-sample cost grows as (K+1)² (G_K at the normal).
+DEFAULT_CONTROL_ORDER = 8
+
+
+def check_estimator(name: str) -> str:
+    """``name`` if it is an estimator of :data:`ESTIMATORS`, else UnknownNameError."""
+    if name not in ESTIMATORS:
+        raise UnknownNameError("estimator", name, ESTIMATORS)
+    return name
+
+
+def kernel_weights(order: int) -> list[float]:
+    """Legendre weights of κ_K: Â_l (2l + 1) / (4π²) for l = 0..K (module docstring)."""
+    a = cosine_lobe_coefficients(order)
+    return [float(a[l] * (2 * l + 1) / (4.0 * math.pi ** 2)) for l in range(order + 1)]
+
+
+@dataclasses.dataclass(frozen=True)
+class Control:
+    """The control of a ``cv`` render: its order K and the map's E/π coefficients.
+
+    Attributes
+    ----------
+    order
+        K, the band limit of κ_K and G_K.
+    exitant
+        ((K+1)², 3) float64: E/π coefficients (Â_l/π × the exact radiance SH of the
+        rendered map) in shref's identity frame (Mitsuba world), index l(l+1)+m, so
+        that G_K(n) = Σ_k exitant[k] Y_k(n).
+    """
+
+    order: int
+    exitant: np.ndarray
+
+    @classmethod
+    def of(cls, rendered, order: int = DEFAULT_CONTROL_ORDER) -> Control:
+        """The control of ``rendered`` (a RenderedMap): its exact order-K projection."""
+        from ..sh.projection import project
+        from ..sh.rotation import change_frame
+
+        order = check_order(order)
+        sh = project(rendered, order)
+        exitant = change_frame(sh.converted("exitant").coefficients, sh.world_to_basis)
+        return cls(order=order, exitant=np.asarray(exitant, dtype=np.float64))
+
+    def drjit_coefficients(self):
+        """:attr:`exitant` as one channel-major Dr.Jit Float array (3 (K+1)² values)."""
+        import mitsuba as mi
+
+        return mi.Float(np.ascontiguousarray(self.exitant.T.ravel(), dtype=np.float32))
+
+    def to_json(self) -> dict:
+        """What a render records of its estimator (the coefficients follow from the map)."""
+        return {"estimator": "cv", "control_order": self.order,
+                "control": "kappa_K(n.w) = sum_{l<=K} Ahat_l (2l+1)/(4 pi^2) P_l(n.w); "
+                           "G_K(n) = order-K E/pi of the map's exact SH"}
+
+
+def control_terms(control: Control, coefficients, n, basis, d_e, weight_e, radiance_e,
+                  d_b, weight_b, radiance_b) -> list:
+    """Dr.Jit: G_K(n) − MC[L κ_K(n·ω)] of one camera sample, one Float per channel.
+
+    ``basis`` holds Y_k(n) for k < (K+1)² at least (:func:`shref.sh.basis.real_sh_drjit`);
+    ``coefficients`` is the Dr.Jit Float array of ``control.exitant``, channel-major
+    (3 (K+1)² values), passed as data so that a new map compiles no new kernel.
+    ``d_e``/``d_b`` are the emitter and cosine sample directions; ``weight_e`` ×
+    ``radiance_e`` (and ``weight_b`` × ``radiance_b``) must be the sample's MIS weight ×
+    L(ω)/pdf(ω), with the weights of the unshadowed estimate and 0 where a sample is
+    inactive (the integrator passes mis × Mitsuba's emitter weight L/pdf, and
+    mis/pdf × L).
+    """
+    import drjit as dr
+
+    k = control.order
+    count = (k + 1) ** 2
+    weights = kernel_weights(k)
+
+    def kappa(x):
+        p_prev, p = x * 0.0 + 1.0, x
+        acc = p_prev * weights[0]
+        if k >= 1:
+            acc = dr.fma(p, weights[1], acc)
+        for l in range(1, k):
+            p_prev, p = p, ((2 * l + 1) * x * p - l * p_prev) / (l + 1)
+            if weights[l + 1] != 0.0:
+                acc = dr.fma(p, weights[l + 1], acc)
+        return acc
+
+    scale_e = weight_e * kappa(dr.dot(n, d_e))
+    scale_b = weight_b * kappa(dr.dot(n, d_b))
+    out = []
+    for channel in range(3):
+        g = n.x * 0.0
+        for index in range(count):
+            c = dr.gather(type(g), coefficients, channel * count + index)
+            g = dr.fma(c, basis[index], g)
+        out.append(g - scale_e * radiance_e[channel] - scale_b * radiance_b[channel])
+    return out
