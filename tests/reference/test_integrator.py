@@ -127,21 +127,25 @@ def test_brute_force_rule():
     np.testing.assert_allclose(brute_force_exitant(env, n), exact / np.pi, rtol=1e-10)
 
 
+@pytest.mark.parametrize("estimator, spp", [("plain", 4096), ("cv", 256)])
 @pytest.mark.parametrize("view", [(0.05, 1.0, 0.1), (0.6, 0.5, -0.62), (-0.7, -0.2, 0.68)])
-def test_unshadowed_matches_brute_force(tmp_path, view):
+def test_unshadowed_matches_brute_force(tmp_path, view, estimator, spp):
     """Unshadowed E/π equals a fine quadrature of the map at each pixel's normal.
 
     A 3-degree camera looks straight at the sphere point with normal ``view`` (the sun,
     the zenith, a side lit through the sky): the normals inside one pixel then span
     ~0.004 rad, so the pixel footprint changes E by ~1e-5 relative, far below the noise,
-    and the comparison tests the estimator alone.
+    and the comparison tests the estimator alone. Both estimators: ``cv`` at 256 spp has
+    a per-pixel sd of ~7e-4 relative (measured), 10x below ``plain``'s at 4096 spp, and
+    still 30x above the quadrature's own error (2.5e-5 relative at 128 x 256 nodes,
+    against 512 x 1024 nodes).
     """
     env = sun_map()
     v = np.array(view) / np.linalg.norm(view)
     scene = scene_variant("sphere", tmp_path, fov=3, origin=", ".join(map(str, 4 * v)),
                           target=", ".join(map(str, v)), width=6, height=6)
-    spp = 4096
-    r = render_reference(scene, env, None, orders=[], spp=spp, cache=False, progress=False)
+    r = render_reference(scene, env, None, orders=[], spp=spp, cache=False, progress=False,
+                         estimator=estimator)
     assert np.all(r.mask == 1)
     n = r.normal.reshape(-1, 3).astype(np.float64)
     # the 3° view from 4v aimed at v sees a cap of the unit sphere around v: measured
@@ -223,15 +227,24 @@ def test_sh_image_of_a_windowed_projection_equals_per_sample_evaluation():
 
 
 @pytest.mark.shared_data
-def test_real_map_unshadowed_matches_brute_force(shared_data, tmp_path):
+@pytest.mark.parametrize("estimator", ["plain", "cv"])
+def test_real_map_unshadowed_matches_brute_force(shared_data, tmp_path, estimator):
     """A real HDR map (Uffizi, 256x128): Mitsuba's rendering of `to_mitsuba()` and the
-    quadrature of `radiance()` agree, so the map conventions and the estimator hold."""
+    quadrature of `radiance()` agree, so the map conventions and the estimator hold.
+
+    The camera's field of view is 0.5 degrees: each pixel then spans ~0.0044 rad of
+    normals, and E averaged over that footprint differs from E at the mean normal by
+    ~(h²/24)·6·(band-2 share) ≈ 1e-6 relative. (At 3 degrees it was 4.5e-5, measured
+    with ``cv`` to ±1.8e-6 over 8 seeds of 65536 spp: 0.4 of ``cv``'s per-pixel sd at 4096
+    spp, which the mean-z test below would flag.)
+    """
     env = load_envmap(shared_data / "uffizi_ict_256x128.hdr")
     v = np.array([0.3, 0.8, -0.52])
     v /= np.linalg.norm(v)
-    scene = scene_variant("sphere", tmp_path, fov=3, origin=", ".join(map(str, 4 * v)),
+    scene = scene_variant("sphere", tmp_path, fov=0.5, origin=", ".join(map(str, 4 * v)),
                           target=", ".join(map(str, v)), width=6, height=6)
-    r = render_reference(scene, env, None, orders=[], spp=4096, cache=False, progress=False)
+    r = render_reference(scene, env, None, orders=[], spp=4096, cache=False, progress=False,
+                         estimator=estimator)
     n = r.normal.reshape(-1, 3).astype(np.float64)
     # 256 x 512 nodes: 4x finer than the map's 1.4-degree texels.
     expected = brute_force_exitant(env, n, mu_nodes=256, phi_nodes=512)
