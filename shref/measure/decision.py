@@ -57,7 +57,7 @@ from .names import JUDGED_BY, METRICS, check_tolerance, metric_value
 from .recommend import recommend_cheapest
 
 __all__ = ["DEFAULT_LADDER", "Candidate", "Row", "Answer", "DecisionContext", "decide",
-           "decide_measurement", "candidates_of", "adds_nothing",
+           "decide_measurement", "candidates_of", "adds_nothing", "spp_to_decide",
            "ladder", "answer_lines"]
 
 #: The tolerances every answer states when none is given (fractions: 0.05 = 5 %).
@@ -328,7 +328,8 @@ def decide_measurement(measurement, *, tolerances: Iterable[float] | None = None
         tolerances = {*DEFAULT_LADDER, s.tolerance}
     unshadowed = ({k: measurement.metrics[k]["unshadowed"] for k in measurement.predictions}
                   if "unshadowed" in measurement.references else {})
-    ctx = DecisionContext(spp=s.spp, render_s=measurement.timing.get("render_s"),
+    ctx = DecisionContext(spp=int(measurement.render.metadata["spp"]),
+                          render_s=measurement.timing.get("render_s"),
                           window=s.window, unshadowed=unshadowed)
     answer = decide(candidates_of(measurement, ref), measurement.floor_metrics[ref],
                     metric=metric or s.metric, tolerances=tolerances, reference=ref,
@@ -379,7 +380,7 @@ def _samples_advice(answer: Answer, ctx: DecisionContext) -> list[str]:
     upper estimate)."""
     out = []
     for r in answer.rows:
-        needs = [(c, n) for c in r.open if (n := _spp_to_decide(c, r.tolerance, ctx.spp))]
+        needs = [(c, n) for c in r.open if (n := spp_to_decide(c, r.tolerance, ctx.spp))]
         if not needs:
             continue
         cheapest, spp = needs[0]
@@ -395,7 +396,9 @@ def _samples_advice(answer: Answer, ctx: DecisionContext) -> list[str]:
     return out
 
 
-def _spp_to_decide(c: Candidate, tolerance: float, spp: int | None) -> int | None:
+def spp_to_decide(c: Candidate, tolerance: float, spp: int | None) -> int | None:
+    """The spp per render at which ``c``'s interval would exclude ``tolerance`` (the
+    half-width taken to shrink as 1/sqrt(spp): an upper estimate), or None."""
     nc = c.metrics.get("noise_corrected", {})
     se, q = nc.get("relative_mse_standard_error"), nc.get("relative_mse")
     if se is None or q is None or not spp:

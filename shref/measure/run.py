@@ -37,6 +37,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -48,13 +49,14 @@ from ..models.catalog import fit_models, parse_model
 from ..models.source import FitSource
 from ..occlusion import TREATMENTS, TreatmentInput, occlusion_pass, resolve_auto
 from ..reference.normal_pass import render_normal_functions
-from ..reference.render import attach_gi, render_reference
+from ..reference.render import attach_gi, extend_reference, render_reference
 from ..reference.result import REFERENCES, ReferenceRender
 from ..sh.coefficients import SHCoefficients
 from ..sh.projection import project
 from ..sh.windows import apply_window
 from .catalogue import sh_key as prediction_key
 from .metrics import PixelErrors, check_measurable, error_metrics, noise_floor, pixel_errors
+from .sequential import START_SPP, next_round, pending_decisions, sampling_record
 from .settings import RunSettings
 
 __all__ = ["Prediction", "Measurement", "measure", "resolve_reference", "sh_prediction",
@@ -197,6 +199,8 @@ class Measurement:
     _progress: object | None = dataclasses.field(default=None, repr=False)
     decision_reference: str = "unshadowed"
     transfer: object | None = dataclasses.field(default=None, repr=False)
+    #: how the reference was sampled (:func:`shref.measure.sequential.sampling_record`)
+    sampling: dict = dataclasses.field(default_factory=dict)
 
     @classmethod
     def of(cls, settings: RunSettings, rendered: RenderedMap, render: ReferenceRender,
@@ -287,7 +291,8 @@ def _floor_metrics(render: ReferenceRender, reference: str) -> dict:
 
 
 def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None,
-            progress: bool = True, predict: bool = True) -> Measurement:
+            progress: bool = True, predict: bool = True,
+            decisions: Callable[[Measurement], list] | None = None) -> Measurement:
     """Project, render and measure ``settings`` (module docstring).
 
     Parameters
@@ -303,6 +308,13 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
         Add the SH predictions of ``settings.orders`` (and their windowed versions); with
         False the measurement holds only the render and projection (:meth:`Measurement.add`
         adds predictions).
+    decisions
+        With ``settings.spp == "auto"``: the decisions the run makes, as a function of a
+        measurement returning those still open (:func:`~shref.measure.sequential.
+        pending_decisions`, the default, is the answer's ladder; ``shref gate`` passes its
+        checks). Rounds of samples are added until none is open or the budget is spent
+        (:mod:`shref.measure.sequential`); ``m.sampling`` records what was spent and why
+        it stopped.
 
     Raises
     ------
@@ -317,15 +329,48 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
     t1 = time.perf_counter()
     gi = settings.gi_settings()
     render = render_reference(settings.scene, rendered, basis_order=settings.render_basis_order,
-                              spp=settings.spp, resolution=settings.resolution,
+                              spp=min(START_SPP, settings.max_spp) if settings.sequential
+                              else settings.spp, resolution=settings.resolution,
                               seed=settings.seed, cache=settings.cache, progress=progress,
-                              gi=gi if settings.wants_gi else None)
+                              gi=gi if settings.wants_gi else None,
+                              estimator=settings.estimator)
+    render_s = time.perf_counter() - t1
+    rounds: list[dict] = []
+    while True:
+        m = _measure_render(settings, rendered, render, projection, gi, progress=progress,
+                            predict=predict, project_s=t1 - t0, render_s=render_s)
+        if not settings.sequential:
+            m.sampling = sampling_record(settings, m.render)
+            return m
+        pending = pending_decisions(m) if decisions is None else decisions(m)
+        rounds.append({"spp": int(m.render.metadata["spp"]), "open": len(pending),
+                       "elapsed_s": round(time.perf_counter() - t0, 3)})
+        more, stopped = next_round(m, pending, rounds=rounds,
+                                   elapsed=time.perf_counter() - t0)
+        if more is None:
+            m.sampling = sampling_record(settings, m.render, rounds=rounds, stopped=stopped,
+                                         pending=pending)
+            return m
+        t2 = time.perf_counter()
+        render = extend_reference(m.render, rendered, more, cache=settings.cache,
+                                  progress=progress)
+        if settings.wants_gi:
+            render = attach_gi(render, rendered, gi, cache=settings.cache, progress=progress)
+        render_s += time.perf_counter() - t2
+
+
+def _measure_render(settings: RunSettings, rendered: RenderedMap, render: ReferenceRender,
+                    projection: SHCoefficients, gi, *, progress: bool, predict: bool,
+                    project_s: float, render_s: float) -> Measurement:
+    """The measurement of one render: treatments resolved, the GI reference attached
+    where ``auto`` needs it, every prediction measured."""
+    t1 = time.perf_counter()
     treatments = resolve_auto(settings.occlusion, render)
     if "prt-interreflected" in treatments and render.gi is None:  # "auto" on an occluded view
         render = attach_gi(render, rendered, gi, cache=settings.cache, progress=progress)
-    t2 = time.perf_counter()
     m = Measurement.of(settings, rendered, render, projection,
-                       timing={"project_s": t1 - t0, "render_s": t2 - t1})
+                       timing={"project_s": project_s,
+                               "render_s": render_s + time.perf_counter() - t1})
     if predict:
         with _prediction_progress(m, progress):
             _add_predictions(m, settings, treatments, progress)

@@ -25,6 +25,7 @@ from ..errors import ShrefInputError
 from ..limits import check_render_pixels, check_spp
 from ..models.catalog import DEFAULT_MODELS, canonical_model_spec
 from ..occlusion import parse_treatments
+from ..reference.control import DEFAULT_ESTIMATOR, check_estimator
 from ..reference.gi import DEFAULT_MAX_DEPTH, GISettings
 from ..reference.render import MAX_SEED
 from ..reference.result import REFERENCES
@@ -39,6 +40,10 @@ __all__ = ["RunSettings", "ENVMAP_OPTIONS"]
 #: Reader options a map spec may carry (see :func:`shref.envmap.load_envmap`).
 ENVMAP_OPTIONS = ("layout", "frame", "rotate", "colour_space", "rows", "nonfinite", "negative",
                   "force_layout")
+
+#: Most samples per pixel (per render) ``spp="auto"`` spends unless told otherwise: 16x
+#: the fixed default of earlier releases (256), which ``cv`` rarely needs.
+DEFAULT_MAX_SPP = 4096
 
 #: Largest render side accepted (Mitsuba films beyond this are refused before rendering).
 _MAX_SIDE = 16384
@@ -61,7 +66,16 @@ class RunSettings:
         SH orders to measure; the projection is at ``max(orders)``, lower orders are its
         truncations.
     spp
-        Samples per pixel of each of the two reference renders.
+        Samples per pixel of each of the two reference renders, or ``"auto"``
+        (sequential sampling, :mod:`shref.measure.sequential`): render in rounds until
+        every decision of the run is resolved at the stated z, or ``max_spp`` or
+        ``time_budget`` is spent.
+    max_spp, time_budget
+        The budget of ``spp="auto"``: most samples per pixel per render, and seconds of
+        measuring (None: no time limit); a round is started only while both allow it.
+    estimator
+        The reference's estimator (:data:`shref.reference.control.ESTIMATORS`): ``cv``
+        (default, the control variate) or ``plain`` (Mitsuba's ``direct``).
     resolution
         (width, height) of the render, or None for the scene film's own.
     seed
@@ -118,7 +132,10 @@ class RunSettings:
     envmap: str = DEFAULT_ENVMAP
     envmap_options: tuple[tuple[str, Any], ...] | Mapping[str, Any] = ()
     orders: tuple[int, ...] = tuple(range(9))
-    spp: int = 256
+    spp: int | str = "auto"
+    max_spp: int = DEFAULT_MAX_SPP
+    time_budget: float | None = None
+    estimator: str = DEFAULT_ESTIMATOR
     resolution: tuple[int, int] | None = (256, 256)
     seed: int = 0
     window: str | None = None
@@ -151,7 +168,17 @@ class RunSettings:
         put("envmap_options", tuple(sorted((k, _frozen(v)) for k, v in options.items()
                                            if v is not None)))
         put("orders", check_orders(self.orders))
-        put("spp", check_spp(check_int("spp", self.spp, 1)))
+        if self.spp != "auto":
+            put("spp", check_spp(check_int("spp", self.spp, 1)))
+        put("max_spp", check_spp(check_int("max_spp", self.max_spp, 1), what="max_spp"))
+        if self.time_budget is not None:
+            if isinstance(self.time_budget, bool) or not isinstance(
+                    self.time_budget, (int, float)) or not (
+                    math.isfinite(self.time_budget) and self.time_budget > 0):
+                raise ShrefInputError(f"time_budget must be a positive number of seconds, "
+                                      f"got {self.time_budget!r}")
+            put("time_budget", float(self.time_budget))
+        check_estimator(self.estimator)
         if self.resolution is not None:
             res = tuple(self.resolution)
             if len(res) != 2:
@@ -199,6 +226,11 @@ class RunSettings:
     def max_order(self) -> int:
         """The projection order: ``max(orders)``."""
         return self.orders[-1]
+
+    @property
+    def sequential(self) -> bool:
+        """Whether the reference is sampled sequentially (``spp == "auto"``)."""
+        return self.spp == "auto"
 
     @property
     def render_basis_order(self) -> int:

@@ -29,6 +29,7 @@ from pathlib import Path
 
 from ..errors import ShrefInputError
 from ..reference.cache import RenderCache
+from ..reference.render import round_metadata, spp_weighted
 from ..reference.scenes import referenced_files
 from ..registry import Registry
 from .ao import AO
@@ -104,6 +105,25 @@ def _pass_key(render, *, order: int, bounces: int, shadowed: bool, albedo: float
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
+class _RoundView:
+    """A render's metadata restricted to one sampling round (all the pass reads)."""
+
+    def __init__(self, metadata: dict):
+        self.metadata = metadata
+
+
+def _merge_rounds(parts: list[TransferData]) -> TransferData:
+    """The occlusion pass of all rounds: spp-weighted means of every (mean) channel."""
+    spps = [int(sum(p.metadata["passes_spp"])) for p in parts]
+    meta = {**parts[0].metadata,
+            "passes_spp": [n for p in parts for n in p.metadata["passes_spp"]],
+            "seeds": [[x for p in parts for x in p.metadata["seeds"][run]] for run in (0, 1)],
+            "render_seconds": round(sum(p.metadata["render_seconds"] for p in parts), 4)}
+    return TransferData(**{name: spp_weighted([getattr(p, name) for p in parts], spps)
+                           for name in ("alpha", "normal", "ao", "bent_occluded", "transfer",
+                                        "transfer_interreflected")}, metadata=meta)
+
+
 def occlusion_pass(render, treatments, *, order: int, bounces: int = 0,
                    albedo: float | None = None, cache: bool = True,
                    progress: bool = False) -> TransferData:
@@ -124,16 +144,21 @@ def occlusion_pass(render, treatments, *, order: int, bounces: int = 0,
     if render.metadata.get("scene", {}).get("path") is None:
         raise ShrefInputError("the render does not name its scene file; the occlusion pass "
                               "needs it")
-    key = _pass_key(render, order=order, bounces=bounces, shadowed=shadowed, albedo=albedo)
-    store = RenderCache() if cache else None
-    data = store.get(key, loader=TransferData.load) if cache else None
-    if data is None:
-        data = render_transfer(render, order=order, bounces=bounces, shadowed=shadowed,
-                               albedo=albedo, progress=progress)
-        if cache:
-            try:
-                store.put(key, data)
-            except OSError as exc:
-                print(f"shref: could not store the occlusion pass in the cache {store.root}: "
-                      f"{exc}", file=sys.stderr)
+    parts = []
+    for part_meta in round_metadata(render.metadata):  # per sampling round, each cached
+        part = _RoundView(part_meta)
+        key = _pass_key(part, order=order, bounces=bounces, shadowed=shadowed, albedo=albedo)
+        store = RenderCache() if cache else None
+        data = store.get(key, loader=TransferData.load) if cache else None
+        if data is None:
+            data = render_transfer(part, order=order, bounces=bounces, shadowed=shadowed,
+                                   albedo=albedo, progress=progress)
+            if cache:
+                try:
+                    store.put(key, data)
+                except OSError as exc:
+                    print(f"shref: could not store the occlusion pass in the cache "
+                          f"{store.root}: {exc}", file=sys.stderr)
+        parts.append(data)
+    data = parts[0] if len(parts) == 1 else _merge_rounds(parts)
     return data

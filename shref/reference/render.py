@@ -38,7 +38,7 @@ from .render_file import read_render_directory, write_render_directory
 from .result import QUANTITY, ReferenceRender
 from .scenes import BUILTIN_SCENES, load_scene, resolve_scene
 
-__all__ = ["render_reference", "attach_sh_images", "attach_gi", "mitsuba_seed",
+__all__ = ["render_reference", "extend_reference", "attach_sh_images", "attach_gi", "mitsuba_seed",
            "SAMPLES_PER_PASS", "MAX_SEED", "GIRender", "GI_FORMAT_ID"]
 
 #: ``format`` of a cached GI render's metadata.
@@ -231,6 +231,147 @@ def render_reference(scene: str | PathLike, envmap: RenderedMap | EnvMap,
     return attach_sh_images(result, sh, orders)
 
 
+def extend_reference(render: ReferenceRender, envmap: RenderedMap | EnvMap, spp: int, *,
+                     cache: bool = True, progress: bool = True) -> ReferenceRender:
+    """``render`` (of ``envmap``) with ``spp`` more samples per pixel in each of its two
+    renders: a sequential-sampling round.
+
+    The new samples continue both renders' random streams (Mitsuba seeds
+    :func:`mitsuba_seed` of the passes after the last one, so no sample repeats) with the
+    render's scene, resolution, seed, basis order and estimator, and are merged with the
+    old ones: spp-weighted means of every channel, per-pixel variances combined exactly
+    from both parts' second moments (Chan, Golub and LeVeque's pairwise update). The
+    result equals, in distribution, one render of the total spp; ``metadata["rounds"]``
+    lists the spp of each round (a render of one call has one round), and the cache key
+    holds it, so a rerun of the same schedule is read back. SH images are not carried
+    over (attach them again). A GI reference is dropped (render it again with
+    :func:`attach_gi`: it follows the new passes and seeds).
+    """
+    from .._backend import select_variant
+
+    meta = render.metadata
+    spp = check_spp(check_int("spp", spp, 1))
+    total = int(meta["spp"]) + spp
+    check_spp(total, what="the render's total spp")
+    rounds = [*meta.get("rounds", [meta["spp"]]), spp]
+    variant = select_variant()
+    rendered = RenderedMap.of(envmap)
+    path = Path(meta["scene"]["path"])
+    estimator = meta.get("estimator", "plain")
+    control_order = meta.get("control_order")
+    resolution = tuple(meta["resolution"])
+    basis_order = int(meta["basis_order"])
+    key = store = None
+    if cache:
+        store = RenderCache()
+        key = render_key(path, rendered, basis_order=basis_order, spp=total,
+                         resolution=resolution, seed=meta["seed"], variant=variant,
+                         estimator=_estimator_json(estimator, control_order),
+                         extra={"rounds": rounds})
+        merged = store.get(key)
+        if merged is not None:
+            return merged
+    control = None if estimator == "plain" else Control.of(rendered, control_order)
+    scene = meta["scene"]["name"] if meta["scene"].get("builtin") else path
+    more = _render_moments(scene, path, rendered, basis_order=basis_order, spp=spp,
+                           resolution=resolution, seed=meta["seed"], variant=variant,
+                           progress=progress, control=control,
+                           first_pass=len(meta["passes_spp"]))
+    _check_finite(more, rendered)
+    merged = _merge(render, more, rounds)
+    if cache:
+        _store(store, key, merged)
+    return merged
+
+
+def _merge_gi(parts: list[GIRender]) -> GIRender:
+    """One GI render of the rounds ``parts`` (spp-weighted means, pooled variances)."""
+    spps = [int(p.metadata["spp"]) for p in parts]
+    mean = spp_weighted([p.gi for p in parts], spps)
+    meta = {**parts[0].metadata, "spp": sum(spps),
+            "passes_spp": [n for p in parts for n in p.metadata["passes_spp"]],
+            "seeds": [[x for p in parts for x in p.metadata["seeds"][run]] for run in (0, 1)],
+            "render_seconds": round(sum(p.metadata["render_seconds"] for p in parts), 4)}
+    return GIRender(mean, pooled_variance([p.gi for p in parts], [p.variance for p in parts],
+                                          spps, mean),
+                    spp_weighted([p.mask for p in parts], spps), meta)
+
+
+def pooled_variance(means: list, variances: list, spps: list[int], mean) -> np.ndarray:
+    """Variance of the pixel mean of the union of the rounds' samples, from each round's
+    pixel mean and variance of its pixel mean (population variance = var × (spp − 1))."""
+    total = sum(spps)
+    pooled = 0.0
+    grand = np.asarray(mean, dtype=np.float64)
+    for m, v, n in zip(means, variances, spps, strict=True):
+        within = np.nan_to_num(np.asarray(v, dtype=np.float64)) * (n - 1)
+        delta = np.asarray(m, dtype=np.float64) - grand
+        pooled = pooled + (n / total) * (within + delta * delta)
+    return np.ascontiguousarray(pooled / max(total - 1, 1), dtype=np.float32)
+
+
+def round_metadata(meta: dict) -> list[dict]:
+    """The metadata of each round of a sequentially sampled render (one entry for a render
+    of one call): its ``passes_spp``, ``seeds`` and ``spp``, the rest as ``meta``. A pass
+    over a render's own samples (the GI reference, the occlusion pass) is computed per
+    round, so each round's part is cached and reused when a run adds a round."""
+    counts = meta.get("round_passes") or [len(meta["passes_spp"])]
+    out, first = [], 0
+    for count in counts:
+        passes = meta["passes_spp"][first:first + count]
+        out.append({**meta, "passes_spp": passes, "spp": sum(passes),
+                    "seeds": [s[first:first + count] for s in meta["seeds"]],
+                    "rounds": [sum(passes)], "round_passes": [count]})
+        first += count
+    return out
+
+
+def spp_weighted(parts: list, spps: list[int]):
+    """Σ spp_i part_i / Σ spp_i (float32; None stays None): merges per-round means."""
+    if parts[0] is None:
+        return None
+    total = sum(spps)
+    acc = sum(np.asarray(p, dtype=np.float64) * (n / total) for p, n in zip(parts, spps,
+                                                                         strict=True))
+    return np.ascontiguousarray(acc, dtype=np.float32)
+
+
+def _merge(a: ReferenceRender, b: ReferenceRender, rounds: list[int]) -> ReferenceRender:
+    """One render of both ``a``'s and ``b``'s samples (same scene and seeds, disjoint
+    passes): spp-weighted means; variances of the pixel means from the pooled second
+    moments."""
+    spps = [int(a.metadata["spp"]), int(b.metadata["spp"])]
+    n = sum(spps)
+
+    def mean(x, y):
+        return spp_weighted([x, y], spps)
+
+    def variance(ma, va, mb, vb):
+        return pooled_variance([ma, mb], [va, vb], spps, mean(ma, mb))
+
+    meta = dict(a.metadata)
+    meta.update({
+        "spp": n, "rounds": rounds,
+        "round_passes": [*a.metadata.get("round_passes", [len(a.metadata["passes_spp"])]),
+                         len(b.metadata["passes_spp"])],
+        "passes_spp": [*a.metadata["passes_spp"], *b.metadata["passes_spp"]],
+        "seeds": [[*sa, *sb] for sa, sb in zip(a.metadata["seeds"], b.metadata["seeds"],
+                                                strict=True)],
+        "render_seconds": round(a.metadata["render_seconds"] + b.metadata["render_seconds"],
+                                4),
+    })
+    meta.pop("gi", None)
+    return ReferenceRender(
+        shadowed=mean(a.shadowed, b.shadowed), unshadowed=mean(a.unshadowed, b.unshadowed),
+        normal=mean(a.normal, b.normal), mask=mean(a.mask, b.mask), metadata=meta,
+        shadowed_variance=variance(a.shadowed, a.shadowed_variance, b.shadowed,
+                                   b.shadowed_variance),
+        unshadowed_variance=variance(a.unshadowed, a.unshadowed_variance, b.unshadowed,
+                                     b.unshadowed_variance),
+        basis=mean(a.basis, b.basis), ao=mean(a.ao, b.ao),
+        bent_occluded=mean(a.bent_occluded, b.bent_occluded))
+
+
 def _estimator_json(estimator: str, control_order: int | None) -> dict:
     """What a render records (and its cache key holds) of its estimator."""
     doc = {"estimator": estimator}
@@ -324,18 +465,25 @@ def _attach_gi(render: ReferenceRender, path: Path, rendered: RenderedMap, gi: G
     import dataclasses
 
     meta = render.metadata
-    key = store = None
-    if cache:
-        store = RenderCache()
-        key = render_key(path, rendered, basis_order=-1, spp=meta["spp"],
-                         resolution=meta["resolution"], seed=meta["seed"], variant=variant,
-                         extra=gi.to_json())
-        entry = store.get(key, loader=GIRender.load)
-    if not cache or entry is None:
-        entry = _render_gi(path, rendered, gi, meta, progress=progress)
+    parts = []
+    for part_meta in round_metadata(meta):  # one part per sampling round, each cached
+        key = store = entry = None
         if cache:
-            _store(store, key, entry)
-    if entry.gi.shape[1:3] != render.mask.shape or not np.array_equal(entry.mask, render.mask):
+            store = RenderCache()
+            key = render_key(path, rendered, basis_order=-1, spp=part_meta["spp"],
+                             resolution=meta["resolution"], seed=meta["seed"],
+                             variant=variant,
+                             extra={**gi.to_json(), "passes": part_meta["passes_spp"]})
+            entry = store.get(key, loader=GIRender.load)
+        if entry is None:
+            entry = _render_gi(path, rendered, gi, part_meta, progress=progress)
+            if cache:
+                _store(store, key, entry)
+        parts.append(entry)
+    entry = parts[0] if len(parts) == 1 else _merge_gi(parts)
+    if entry.gi.shape[1:3] != render.mask.shape or not (
+            np.array_equal(entry.mask, render.mask) if len(parts) == 1
+            else np.allclose(entry.mask, render.mask, rtol=0, atol=1e-6)):  # merge rounding
         raise RuntimeError("the GI render does not cover the pixels of the direct render "
                            "(the scene file changed between the two?)")
     return dataclasses.replace(render, gi=entry.gi, gi_variance=entry.variance,
@@ -384,8 +532,9 @@ def _render_gi(path: Path, rendered: RenderedMap, gi: GISettings, meta: dict, *,
 
 def _render_moments(scene, path: Path, rendered: RenderedMap, *, basis_order: int, spp: int,
                     resolution, seed: int, variant: str, progress: bool,
-                    control: Control | None = None) -> ReferenceRender:
-    """The two renders with basis moments, no SH images (what the cache stores)."""
+                    control: Control | None = None, first_pass: int = 0) -> ReferenceRender:
+    """The two renders with basis moments, no SH images (what the cache stores); their
+    passes are numbered from ``first_pass`` (an extension continues the streams)."""
     mi_scene = load_scene(path, rendered, resolution=resolution)
     width, height = (int(v) for v in mi_scene.sensors()[0].film().size())
     check_render_pixels(width, height, path=path)  # a user scene's own film size
@@ -393,6 +542,11 @@ def _render_moments(scene, path: Path, rendered: RenderedMap, *, basis_order: in
     check_render_values(width, height, len(names) + (basis_order + 1) ** 2, path=path)
     integrator = make_integrator(basis_order, control)
     passes = _split_passes(spp, width * height)
+    if first_pass + len(passes) >= 1 << _PASS_BITS:
+        raise ShrefInputError(f"{first_pass + len(passes)} passes are more than the seed "
+                              f"scheme numbers ({1 << _PASS_BITS}); render fewer rounds")
+    seeds = [[mitsuba_seed(seed, run, first_pass + p) for p in range(len(passes))]
+             for run in (0, 1)]
 
     from tqdm import tqdm
 
@@ -403,7 +557,7 @@ def _render_moments(scene, path: Path, rendered: RenderedMap, *, basis_order: in
               leave=False) as bar:
         for run in (0, 1):
             channels, moments = _render_run(mi_scene, integrator, passes, seed, run, names,
-                                            bar)
+                                            bar, seeds=seeds[run])
             if run == 0 and not np.any(channels["A"] > 0):
                 raise ShrefInputError("no object is visible from the camera (coverage is 0 "
                                       "in every pixel)", path)
@@ -447,7 +601,7 @@ def _render_moments(scene, path: Path, rendered: RenderedMap, *, basis_order: in
         "spp": spp,
         "resolution": [width, height],
         "seed": seed,
-        "seeds": [[mitsuba_seed(seed, run, p) for p in range(len(passes))] for run in (0, 1)],
+        "seeds": seeds,
         "passes_spp": passes,
         "basis_order": basis_order,
         "integrator": INTEGRATOR_NAME,
