@@ -6,8 +6,9 @@ command's ``add_parser`` names the flags it takes (:func:`add_flags`); :func:`ch
 runs every check after parsing, before any work (``ShrefInputError``: exit 2, one line), so
 ``--spp 0`` or ``--tolerance 5`` is refused the same way by every command.
 
-Defaults are :class:`~shref.measure.RunSettings`' (those of ``shref report``: 256 spp x 2
-seeds at 256x256, SH orders 0-8, no window; :func:`measurement_defaults`), so every
+Defaults are :class:`~shref.measure.RunSettings`' (those of ``shref report``: ``--spp
+auto`` with the ``cv`` estimator, 2 seeds at 256x256, SH orders 0-8, no window;
+:func:`measurement_defaults`), so every
 command measures the same thing unless told otherwise, and shares the render cache.
 
 Values that begin with '-' (``--frame -x,y,z``) are accepted after the option as a separate
@@ -38,14 +39,15 @@ if TYPE_CHECKING:
 __all__ = ["Flag", "Deprecated", "flags", "add_flags", "add_deprecated", "check_flags",
            "dash_value_options", "join_dash_values", "MAP_FLAGS", "MEASURE_FLAGS",
            "GI_FLAGS", "envmap_options", "envmap_from_args", "settings_from_args",
-           "occlusion_fields", "gi_fields", "wants_gi", "measurement_defaults",
+           "occlusion_fields", "sampling_fields", "gi_fields", "wants_gi", "measurement_defaults",
            "default_bounces", "add_force_option", "scene_inputs"]
 
 #: The map-reader flags (every command that reads a map takes all of them).
 MAP_FLAGS = ("layout", "force-layout", "rows", "frame", "rotate", "colour-space",
              "nonfinite", "negative")
 #: What a measurement against a reference render takes (report, recommend, sweep).
-MEASURE_FLAGS = ("orders", "spp", "resolution", "window", "seed", "no-cache", "no-progress")
+MEASURE_FLAGS = ("orders", "spp", "max-spp", "time-budget", "estimator", "resolution", "window",
+                 "seed", "no-cache", "no-progress")
 #: Occlusion treatments and the GI reference (report, recommend, sweep).
 GI_FLAGS = ("occlusion", "reference", "bounces", "albedo")
 
@@ -129,11 +131,33 @@ def _resolution(text: str) -> tuple[int, int] | None:
     return None if text.strip().lower() == "scene" else parse_resolution(text)
 
 
-def _spp(value: int) -> int:
+def _spp(value: str) -> int | str:
+    """``auto`` or a whole number of samples per pixel (>= 1, within the spp limit)."""
     from .._parse import check_int
     from ..limits import check_spp
 
-    return check_spp(check_int("--spp", value, 1), what="--spp")
+    if str(value).strip().lower() == "auto":
+        return "auto"
+    try:
+        number = int(str(value).strip())
+    except ValueError:
+        raise ShrefInputError(f"--spp must be a whole number or 'auto', got {value!r}") \
+            from None
+    return check_spp(check_int("--spp", number, 1), what="--spp")
+
+
+def _max_spp(value: int) -> int:
+    from .._parse import check_int
+    from ..limits import check_spp
+
+    return check_spp(check_int("--max-spp", value, 1), what="--max-spp")
+
+
+def _time_budget(value: float | None) -> float | None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise ShrefInputError(f"--time-budget must be a positive number of seconds, got "
+                              f"{value}")
+    return value
 
 
 def _seed(value: int) -> int:
@@ -228,7 +252,7 @@ def measurement_defaults() -> dict[str, Any]:
     contiguous = orders == list(range(orders[0], orders[-1] + 1))
     return {"orders": f"{orders[0]}-{orders[-1]}" if contiguous else ",".join(map(str, orders)),
             "spp": base["spp"], "resolution": "x".join(map(str, base["resolution"])),
-            "seed": base["seed"]}
+            "seed": base["seed"], "max_spp": base["max_spp"], "estimator": base["estimator"]}
 
 
 def default_bounces() -> int:
@@ -309,9 +333,21 @@ def flags() -> dict[str, Flag]:
                          f"'none' (default: {','.join(DEFAULT_MODELS)})",
              default=",".join(DEFAULT_MODELS), kwargs={"metavar": "SPECS"},
              check=_named("--models", _models)),
-        Flag("--spp", f"samples per pixel of each of the two independent reference renders "
-                      f"(default: {base['spp']})",
-             default=base["spp"], kwargs={"type": int}, check=_named("--spp", _spp)),
+        Flag("--spp", f"samples per pixel of each of the two independent reference renders, "
+                      f"or auto: render in rounds until every decision of the run is "
+                      f"resolved, within --max-spp and --time-budget (default: {base['spp']})",
+             default=base["spp"], kwargs={"metavar": "N|auto"}, check=_named("--spp", _spp)),
+        Flag("--max-spp", f"with --spp auto: most samples per pixel per render (default: "
+                          f"{base['max_spp']})",
+             default=base["max_spp"], kwargs={"type": int, "metavar": "N"},
+             check=_named("--max-spp", _max_spp)),
+        Flag("--time-budget", "with --spp auto: no new round of samples that would end past "
+                              "this many seconds of measuring (default: none)",
+             kwargs={"type": float, "metavar": "SECONDS"}, check=_time_budget),
+        Flag("--estimator", f"the reference's estimator: cv (the control variate, unbiased, "
+                            f"far less noise) or plain (Mitsuba's direct) (default: "
+                            f"{base['estimator']})",
+             default=base["estimator"], kwargs={"choices": ("cv", "plain")}),
         Flag("--resolution", f"render size WxH, or 'scene' for a scene file's own film "
                              f"(default: {base['resolution']})",
              default=base["resolution"], check=_named("--resolution", _resolution)),
@@ -492,6 +528,13 @@ def gi_fields(args: argparse.Namespace) -> dict:
     bounces = default_bounces() if args.bounces is None else args.bounces
     return {"gi_max_depth": bounces + 2,
             "gi_albedo": DEFAULT_GI_ALBEDO if args.gi_albedo is None else args.gi_albedo}
+
+
+def sampling_fields(args: argparse.Namespace) -> dict:
+    """RunSettings fields of the reference's sampling: ``--spp``, ``--max-spp``,
+    ``--time-budget`` and ``--estimator``."""
+    return {"spp": args.spp, "max_spp": args.max_spp, "time_budget": args.time_budget,
+            "estimator": args.estimator}
 
 
 def occlusion_fields(args: argparse.Namespace) -> dict:

@@ -46,15 +46,16 @@ def _settings(spec: str, args: argparse.Namespace):
     option given."""
     from ..decide.recommend import map_settings
     from ..measure import DEFAULT_TOLERANCE
-    from .common import envmap_options, occlusion_fields
+    from .common import envmap_options, occlusion_fields, sampling_fields
 
     tolerance = DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance
+    fields = sampling_fields(args)
     return map_settings(spec, scene=args.scene, tolerance=tolerance, metric=args.metric,
-                        window=args.window, max_order=max(args.orders), spp=args.spp,
+                        window=args.window, max_order=max(args.orders), spp=fields.pop("spp"),
                         models=args.models, envmap_options=envmap_options(args),
                         **occlusion_fields(args)).replace(
         orders=tuple(args.orders), resolution=args.resolution, seed=args.seed,
-        cache=not args.no_cache)
+        cache=not args.no_cache, **fields)
 
 
 def _expand(specs: list[str]) -> tuple[list[str], bool]:

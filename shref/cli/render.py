@@ -7,6 +7,10 @@ import argparse
 from ..errors import ShrefInputError
 from .common import MAP_FLAGS, add_flags, add_force_option, envmap_from_args, scene_inputs, wants_gi
 
+#: spp per render of ``shref render`` unless given: the fixed count of the measuring
+#: commands before ``--spp auto`` (a render alone makes no decision to stop on).
+FIXED_SPP = 256
+
 __all__ = ["add_parser", "run"]
 
 
@@ -21,7 +25,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        "of each order, and with --gi the GI reference.")
     p.add_argument("scene", help="built-in scene name or Mitsuba XML file")
     p.add_argument("--envmap", required=True, help="image file or builtin:NAME")
-    add_flags(p, "orders", "spp", "resolution", "seed", "no-cache", "no-progress")
+    add_flags(p, "orders", "spp", "estimator", "resolution", "seed", "no-cache", "no-progress")
+    # a render decides nothing, so it has no rounds to stop: a fixed count by default
+    p.set_defaults(spp=FIXED_SPP)
+    for action in p._actions:
+        if "--spp" in action.option_strings:
+            action.help = (f"samples per pixel of each of the two independent reference "
+                           f"renders (default: {FIXED_SPP}; no 'auto': a render decides "
+                           f"nothing)")
     p.add_argument("--coefficients", default=None, help="SH coefficients JSON to reconstruct "
                    "(default: exact projection of the map to max(orders))")
     p.add_argument("-o", "--output", required=True, help="output directory (render.exr, "
@@ -42,6 +53,10 @@ def run(args: argparse.Namespace) -> int:
     from ..sh import load_coefficients, project
     from .common import gi_fields
 
+    if args.spp == "auto":
+        raise ShrefInputError("--spp auto stops when a run's decisions are resolved, and "
+                              "shref render makes none: give --spp N (default "
+                              f"{FIXED_SPP})")
     check_output_dir(args.output, command="render", force=args.force,
                      inputs=[*input_paths(args.envmap, args.coefficients),
                              *scene_inputs(args.scene)])
@@ -61,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
         gi = GISettings(fields["gi_max_depth"], fields["gi_albedo"])
     render = render_reference(args.scene, rendered, basis_order=max(orders, default=-1),
                               spp=args.spp, resolution=resolution, seed=args.seed,
-                              cache=not args.no_cache, progress=not args.no_progress, gi=gi)
+                              cache=not args.no_cache, progress=not args.no_progress, gi=gi,
+                              estimator=args.estimator)
     if orders:
         sh = sh if sh is not None else project(rendered, max(orders))
         render = attach_sh_images(render, sh, orders)

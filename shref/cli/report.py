@@ -14,6 +14,7 @@ from .common import (
     add_flags,
     add_force_option,
     occlusion_fields,
+    sampling_fields,
     settings_from_args,
 )
 
@@ -105,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
     from ..envmap.builtin import DEFAULT_ENVMAP
     from ..measure import DEFAULT_TOLERANCE
     from ..measure.decision import answer_lines
+    from ..measure.sequential import spent_words
     from ..report import build_report
     from ..report.images import IMAGES
 
@@ -113,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
                               f"{args.images!r}")
     tolerance = DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance
     settings = settings_from_args(args, scene=args.scene, envmap=args.envmap or DEFAULT_ENVMAP,
-                                  orders=args.orders, spp=args.spp, resolution=args.resolution,
+                                  orders=args.orders, **sampling_fields(args),
+                                  resolution=args.resolution,
                                   window=args.window, tolerance=tolerance, seed=args.seed,
                                   cache=not args.no_cache, models=args.models,
                                   bakes=tuple(bake_pairs(args)),
@@ -128,6 +131,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"        {report.files['markdown']}, {report.files['metrics']}")
     print()
     print("\n".join(answer_lines(report.metrics["answer"])))
+    print(spent_words(report.metrics["sampling"]))
     print()
     print(report.summary)
     return 0

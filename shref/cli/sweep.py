@@ -68,12 +68,12 @@ def _list(text: str | None) -> tuple[str, ...]:
 
 
 def _settings(args: argparse.Namespace) -> list:
-    from .common import occlusion_fields, settings_from_args, wants_gi
+    from .common import occlusion_fields, sampling_fields, settings_from_args, wants_gi
 
     scenes = _list(args.scenes)
     if not scenes:
         raise ShrefInputError("--scenes names no scene")
-    fields = dict(orders=args.orders, spp=args.spp, resolution=args.resolution,
+    fields = dict(orders=args.orders, **sampling_fields(args), resolution=args.resolution,
                   seed=args.seed, window=args.window, cache=not args.no_cache,
                   models=args.models, gi=wants_gi(args), **occlusion_fields(args))
     if args.metric is not None:

@@ -122,9 +122,12 @@ def spent_words(sampling: dict) -> str:
     if sampling.get("rule") != "auto":
         return base + " (fixed --spp)"
     rounds = " -> ".join(str(r["spp"]) for r in sampling["rounds"])
-    why = {"decided": "every decision resolved",
-           "max-spp": f"--max-spp {sampling['max_spp']} reached with "
-                      f"{len(sampling['open'])} decision(s) open",
-           "time-budget": f"--time-budget {sampling['time_budget_s']:g} s reached with "
-                          f"{len(sampling['open'])} decision(s) open"}[sampling["stopped"]]
+    stopped, left = sampling["stopped"], len(sampling["open"])
+    if stopped == "decided":
+        why = "every decision resolved"
+    elif stopped == "max-spp":
+        why = f"--max-spp {sampling['max_spp']} reached with {left} decision(s) open"
+    else:
+        why = (f"--time-budget {sampling['time_budget_s']:g} s reached with {left} "
+               f"decision(s) open")
     return f"{base}, --spp auto: rounds {rounds} spp; stopped: {why}"

@@ -250,7 +250,8 @@ def metrics_document(m: Measurement) -> dict:
                                    "Mitsuba renders",
                        "window": s.window,
                        "provenance": _jsonable(m.projection.provenance)},
-        "spp": s.spp,
+        "spp": int(m.render.metadata["spp"]),
+        "sampling": m.sampling,
         "resolution": [int(w), int(h)],
         "orders": list(s.orders),
         "per_order": {str(o): {ref: m.metrics[p.key][ref] for ref in m.references}
