@@ -282,6 +282,54 @@ def diagnose_bake(check: GateCheck, rendered: RenderedMap, projection: SHCoeffic
                          reference=projection).message
 
 
+def _judged_prediction(check: GateCheck, m):
+    """The prediction ``check`` judges in measurement ``m``: shref's own (measured by
+    :func:`~shref.measure.measure`) or the check's bake, added to ``m`` here."""
+    if check.coefficients is None:  # shref's own prediction, measured as a report does
+        prediction = m.predictions.get(check_prediction(check).key)
+        if prediction is None:
+            raise ShrefInputError(f"check {check.name!r}: occlusion {check.occlusion!r} does "
+                                  f"not apply to {check_prediction(check).base!r} (cone and "
+                                  "PRT need radiance SH)", check.envmap)
+        return prediction
+    # someone's bake: SH coefficients in a convention, or a lighting model file
+    if check.model is not None:
+        model = check_model(check, m)
+        image = model_images(m.render, {"check": model})["check"]
+        prediction = m.add(dataclasses.replace(model_prediction(model, image),
+                                               key="check", label=check.name))
+    else:
+        sh = check_coefficients(check, m.rendered, m.projection)
+        prediction = m.add(sh_prediction(m.render, sh, key="check", label=check.name))
+    if check.occlusion != "none":  # the check judges the treated bake
+        treated = add_treatments(m, [check.occlusion], predictions=[prediction])
+        if not treated:
+            raise ShrefInputError(f"check {check.name!r}: occlusion {check.occlusion!r} "
+                                  "needs radiance SH coefficients (import the bake as "
+                                  "radiance) or, for ao and bent-normal, a lighting "
+                                  "model", check.coefficients)
+        prediction = treated[0]
+    return prediction
+
+
+def open_check(check: GateCheck, m, prediction) -> list[dict]:
+    """The check's verdict as an open decision of ``spp = "auto"`` (a one-item list) while
+    its threshold lies inside the metric's confidence interval at z (more samples could
+    flip it), else ``[]``. Metrics without an interval are never open (a sequential run
+    on them renders a fixed count, :func:`shref.measure.run.measure`)."""
+    from ..measure.decision import Candidate, spp_to_decide, straddles
+
+    p = prediction
+    c = Candidate(key=p.key, label=p.label, model=p.model, family=p.family, order=p.order,
+                  window=p.window, treatment=p.treatment, floats=p.floats,
+                  vertex_floats=p.vertex_floats, metrics=m.metrics[p.key][m.decision_reference])
+    if not straddles(c, check.metric, check.threshold):
+        return []
+    spp = int(m.render.metadata["spp"])
+    return [{"decision": f"{check.name}: {check.metric} <= {check.threshold:g}",
+             "spp": spp_to_decide(c, check.threshold, spp)}]
+
+
 def measure_check(check: GateCheck, *, progress: bool = False) -> tuple[float, dict]:
     """Measure one check: its metric value and the full metric dict of its prediction.
 
@@ -289,31 +337,15 @@ def measure_check(check: GateCheck, *, progress: bool = False) -> tuple[float, d
     ``shref diagnose`` says of the file relative to the check's convention.
     """
     settings = check_settings(check)
-    if check.coefficients is None:  # shref's own prediction, measured as a report does
-        m = measure(settings, progress=progress)
-        prediction = m.predictions.get(check_prediction(check).key)
-        if prediction is None:
-            raise ShrefInputError(f"check {check.name!r}: occlusion {check.occlusion!r} does "
-                                  f"not apply to {check_prediction(check).base!r} (cone and "
-                                  "PRT need radiance SH)", check.envmap)
-    else:  # someone's bake: SH coefficients in a convention, or a lighting model file
-        m = measure(settings, progress=progress, predict=False)
-        if check.model is not None:
-            model = check_model(check, m)
-            image = model_images(m.render, {"check": model})["check"]
-            prediction = m.add(dataclasses.replace(model_prediction(model, image),
-                                                   key="check", label=check.name))
-        else:
-            sh = check_coefficients(check, m.rendered, m.projection)
-            prediction = m.add(sh_prediction(m.render, sh, key="check", label=check.name))
-        if check.occlusion != "none":  # the check judges the treated bake
-            treated = add_treatments(m, [check.occlusion], predictions=[prediction])
-            if not treated:
-                raise ShrefInputError(f"check {check.name!r}: occlusion {check.occlusion!r} "
-                                      "needs radiance SH coefficients (import the bake as "
-                                      "radiance) or, for ao and bent-normal, a lighting "
-                                      "model", check.coefficients)
-            prediction = treated[0]
+    judged: dict = {}
+
+    def pending(m) -> list[dict]:  # the check's verdict, open while noise could flip it
+        judged["m"], judged["prediction"] = m, _judged_prediction(check, m)
+        return open_check(check, m, judged["prediction"])
+
+    m = measure(settings, progress=progress, predict=check.coefficients is None,
+                decisions=pending)
+    prediction = judged["prediction"] if judged.get("m") is m else _judged_prediction(check, m)
     ref = m.decision_reference  # "auto" resolved as shref report resolves it
     metrics = {**m.metrics[prediction.key][ref], "measured": measured_context(m)}
     if check.coefficients is not None and check.model is None:  # SH coefficients only
@@ -328,7 +360,7 @@ def measured_context(m) -> dict:
     s = m.settings
     return {"reference": m.decision_reference, "map_sha256": m.rendered.content_hash,
             "scene": s.scene, "spp": s.spp, "resolution": list(m.render.resolution),
-            "seed": s.seed}
+            "seed": s.seed, "sampling": m.sampling}
 
 
 def _baseline_context(baseline: dict, check: GateCheck) -> dict | None:

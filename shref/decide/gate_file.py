@@ -101,7 +101,8 @@ CHECK_KEYS: dict[str, tuple[tuple[type, ...], str]] = {
     "coefficients": ((str,), "coefficients file to check instead of shref's projection"),
     "convention": ((str,), "convention of the coefficients file"),
     "baseline_margin": ((int, float), "allowed increase over the baseline"),
-    "spp": ((int,), "reference samples per pixel"),
+    "spp": ((int, str), "reference samples per pixel, or \"auto\" (the default: sampled "
+                        "until the check's verdict is certain, shref.measure.sequential)"),
     "resolution": ((str,), "WxH"),
     "sweep": ((str,), "sweep folder or database to read a library's values from"),
     "max_fraction": ((int, float), "largest share of a library's maps allowed to exceed"),
@@ -294,7 +295,7 @@ def read_gate_file(path: str | PathLike) -> list[GateCheck]:
             baseline_margin=None if merged.get("baseline_margin") is None
             else float(merged["baseline_margin"]),
             occlusion=merged.get("occlusion", "none"),
-            spp=merged.get("spp", 64),
+            spp=merged.get("spp", "auto"),
             resolution=(96, 96) if resolution is None
             else _parse_resolution(resolution, where(index, "resolution"), p),
             line=headers[index] if index < len(headers) else 0,
@@ -347,7 +348,11 @@ def _check_value(key: str, value: Any, where: str, path) -> None:
     if isinstance(value, bool) or not isinstance(value, types):
         kind = " or ".join(t.__name__ for t in types)
         raise ShrefInputError(f"{where}: must be {kind} ({what}), got {value!r}", path)
-    if key in ("order", "spp") and value < (0 if key == "order" else 1):
+    if key == "spp" and isinstance(value, str):
+        if value != "auto":
+            raise ShrefInputError(f"{where}: must be a whole number or \"auto\", got "
+                                  f"{value!r}", path)
+    elif key in ("order", "spp") and value < (0 if key == "order" else 1):
         raise ShrefInputError(f"{where}: must be >= {0 if key == 'order' else 1}", path)
     if key in ("threshold", "baseline_margin") and not value >= 0:
         raise ShrefInputError(f"{where}: must be a non-negative number, got {value!r}", path)

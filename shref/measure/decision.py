@@ -58,6 +58,7 @@ from .recommend import recommend_cheapest
 
 __all__ = ["DEFAULT_LADDER", "Candidate", "Row", "Answer", "DecisionContext", "decide",
            "decide_measurement", "candidates_of", "adds_nothing", "spp_to_decide",
+           "straddles",
            "ladder", "answer_lines"]
 
 #: The tolerances every answer states when none is given (fractions: 0.05 = 5 %).
@@ -295,7 +296,7 @@ def decide(candidates: Sequence[Candidate], floor_metrics: dict, *, metric: str,
         choice = by_key.get(rec.choice) if rec.choice else None
         limit = choice.cost if choice is not None else math.inf
         open_ = tuple(sorted(
-            (c for c in pool if c.cost < limit and _straddles(c, metric, t)),
+            (c for c in pool if c.cost < limit and straddles(c, metric, t)),
             key=lambda c: (c.cost, c.key)))
         rows.append(Row(tolerance=t, status=rec.status, choice=choice, open=open_))
     best = min(pool, key=lambda c: (metric_value(judged, c.metrics), c.cost, c.key),
@@ -307,7 +308,9 @@ def decide(candidates: Sequence[Candidate], floor_metrics: dict, *, metric: str,
     return answer
 
 
-def _straddles(c: Candidate, metric: str, t: float) -> bool:
+def straddles(c: Candidate, metric: str, t: float) -> bool:
+    """Whether ``t`` lies inside ``c``'s confidence interval of ``metric`` (more samples
+    could move its verdict either way); False for metrics without an interval."""
     v = c.values(metric)
     return "upper" in v and v["lower"] <= t < v["upper"]
 

@@ -50,6 +50,10 @@ METRICS: Registry[Callable[[dict], float]] = Registry("metric", {
 #: small enough (:mod:`shref.measure.recommend`); every other metric by itself.
 JUDGED_BY = {"rel_rmse": "rel_rmse_upper"}
 
+#: Metrics with a confidence interval (the noise-corrected relative RMSE's bounds at z):
+#: the only ones a decision can be certified on, and so stop sequential sampling.
+INTERVAL_METRICS = ("rel_rmse", "rel_rmse_upper")
+
 
 def metric_value(name: str, metrics: dict) -> float:
     """Value of metric ``name`` from an ``error_metrics`` dict (UnknownNameError if unknown)."""

@@ -56,7 +56,14 @@ from ..sh.projection import project
 from ..sh.windows import apply_window
 from .catalogue import sh_key as prediction_key
 from .metrics import PixelErrors, check_measurable, error_metrics, noise_floor, pixel_errors
-from .sequential import START_SPP, next_round, pending_decisions, sampling_record
+from .names import INTERVAL_METRICS
+from .sequential import (
+    FALLBACK_SPP,
+    START_SPP,
+    next_round,
+    pending_decisions,
+    sampling_record,
+)
 from .settings import RunSettings
 
 __all__ = ["Prediction", "Measurement", "measure", "resolve_reference", "sh_prediction",
@@ -328,9 +335,13 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
     projection = project(rendered, settings.max_order)
     t1 = time.perf_counter()
     gi = settings.gi_settings()
+    sequential = settings.sequential and settings.metric in INTERVAL_METRICS
+    if sequential:
+        spp = min(START_SPP, settings.max_spp)
+    else:  # a metric without an interval certifies nothing to stop on: a fixed count
+        spp = min(FALLBACK_SPP, settings.max_spp) if settings.sequential else settings.spp
     render = render_reference(settings.scene, rendered, basis_order=settings.render_basis_order,
-                              spp=min(START_SPP, settings.max_spp) if settings.sequential
-                              else settings.spp, resolution=settings.resolution,
+                              spp=spp, resolution=settings.resolution,
                               seed=settings.seed, cache=settings.cache, progress=progress,
                               gi=gi if settings.wants_gi else None,
                               estimator=settings.estimator)
@@ -339,7 +350,7 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
     while True:
         m = _measure_render(settings, rendered, render, projection, gi, progress=progress,
                             predict=predict, project_s=t1 - t0, render_s=render_s)
-        if not settings.sequential:
+        if not sequential:
             m.sampling = sampling_record(settings, m.render)
             return m
         pending = pending_decisions(m) if decisions is None else decisions(m)

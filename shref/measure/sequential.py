@@ -38,12 +38,15 @@ from __future__ import annotations
 
 from .decision import decide_measurement, spp_to_decide
 
-__all__ = ["START_SPP", "GROWTH", "STOPPED", "pending_decisions", "next_round",
+__all__ = ["START_SPP", "FALLBACK_SPP", "GROWTH", "STOPPED", "pending_decisions", "next_round",
            "sampling_record"]
 
 #: spp per render of the first round: enough for per-pixel variance estimates (15 degrees
 #: of freedom) and, with the ``cv`` estimator, enough to decide a convex scene outright.
 START_SPP = 16
+#: spp per render when ``spp = "auto"`` meets a metric with no confidence interval (nothing
+#: can be certified, so nothing stops a sequence): the fixed default of earlier releases.
+FALLBACK_SPP = 256
 #: Bounds of the growth of the total spp from one round to the next.
 GROWTH = (2, 8)
 #: Why a sequential run stopped.
@@ -101,12 +104,18 @@ def sampling_record(settings, render, *, rounds: list[dict] | None = None,
     """What a run records of its sampling: the estimator, the spp spent per render and,
     for ``spp = "auto"``, the stopping rule, the rounds, why it stopped and what was left
     open (JSON)."""
+    from .names import INTERVAL_METRICS
+
     meta = render.metadata
     out = {"estimator": meta.get("estimator", "plain"), "spp": int(meta["spp"]),
-           "renders": 2, "rule": "fixed" if not settings.sequential else "auto"}
+           "renders": 2, "rule": "auto" if rounds is not None else "fixed"}
     if meta.get("control_order") is not None:
         out["control_order"] = meta["control_order"]
-    if settings.sequential:
+    if settings.sequential and rounds is None:
+        out["why"] = (f"--spp auto stops on certified decisions, and {settings.metric} has no "
+                      f"confidence interval (only {', '.join(INTERVAL_METRICS)}): a fixed "
+                      f"{out['spp']} spp")
+    if rounds is not None:
         out.update({
             "start_spp": START_SPP, "max_spp": settings.max_spp,
             "time_budget_s": settings.time_budget, "growth": list(GROWTH),
@@ -120,7 +129,7 @@ def spent_words(sampling: dict) -> str:
     base = (f"reference: {sampling['estimator']} estimator, {sampling['spp']} spp x 2"
             f" renders")
     if sampling.get("rule") != "auto":
-        return base + " (fixed --spp)"
+        return base + (f" ({sampling['why']})" if "why" in sampling else " (fixed --spp)")
     rounds = " -> ".join(str(r["spp"]) for r in sampling["rounds"])
     stopped, left = sampling["stopped"], len(sampling["open"])
     if stopped == "decided":

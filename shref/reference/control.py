@@ -28,28 +28,37 @@ hemisphere).
     quadrature of the bilinear map Mitsuba renders, :class:`~shref.envmap.rendered.
     RenderedMap`). The estimators are
 
-        U_cv = MC[L cos⁺/π] − MC[L κ_K(n·ω)] + G_K(n)
-        S_cv = MC[L V cos⁺/π] − MC[L κ_K(n·ω)] + G_K(n)
+        U_cv = MC[L cos⁺/π] + (G_K(n) − MC[L κ_K(n·ω)])
+        S_cv = MC[L V cos⁺/π] + β(x) (G_K(n) − MC[L κ_K(n·ω)])
 
     on the **same** two samples and weights. E[MC[L κ_K]] = G_K(n) exactly (κ_K is
     sampled by the emitter technique below the horizon, where cosine sampling has no
-    density, and the MIS weights there are 1), so both are **unbiased** for every K and
-    every map; only the variance changes. The residual integrand of U_cv is
-    L(ω) (cos⁺(n·ω)/π − κ_K(n·ω)): the map times the truncation error of the cosine
-    kernel, which is small everywhere and has the map as a factor, so the importance
-    sampling that suits L suits it too. (A control built from the map's own SH, L_K(ω),
-    has neither property: it rings where the map is dark and the emitter rarely
-    samples, and raised the per-sample variance of the sphere under ``builtin:sunsky``
-    2× to 48× for K = 0..8 when measured.) S_cv differs from U_cv by the blocked light
-    MC[L (1 − V) cos⁺/π] only, so on a convex object (nothing blocked) S_cv = U_cv
-    sample by sample, and what remains of the variance is that of the kernel residual
-    and of G_K over the pixel's footprint.
+    density, and the MIS weights there are 1), so the bracket has expectation 0 given the
+    shading point, and both estimators are **unbiased** for every K, every map and any β
+    that depends on the shading point alone; only the variance changes.
 
-    Measured per-sample variance relative to ``plain`` (K = 8, 64², 64 spp): sphere
-    1/837 (``builtin:sunsky``), 1/1120 (venice_sunset_1k), 1/1020 (rooitou_park_1k);
-    occlusion scene, unshadowed 1/276 and 1/54, shadowed 1/4.3 and 1/5.9 (venice,
-    rooitou): there the blocked light carries the variance, which the control does not
-    touch. The derivation and the benchmark are in docs/reference.md.
+    The residual integrand of U_cv is L(ω) (cos⁺(n·ω)/π − κ_K(n·ω)): the map times the
+    truncation error of the cosine kernel, which is small everywhere and has the map as a
+    factor, so the importance sampling that suits L suits it too. (A control built from
+    the map's own SH, L_K(ω), has neither property: it rings where the map is dark and
+    the emitter rarely samples, and raised the per-sample variance of the sphere under
+    ``builtin:sunsky`` 1.2x to 48x for K = 0..8 when measured.)
+
+    β(x) ∈ {0, 1} is the visibility of the map's dominant direction (its brightest node,
+    :func:`dominant_direction`: the sun) from the shading point, traced with one
+    deterministic shadow ray, and 1 where that direction is below the horizon. Where the
+    sun is blocked, the plain shadowed estimate has little variance (the emitter samples
+    that go to the sun are zero) and the control would add that of the whole unshadowed
+    light; where it is visible the control removes it. (With β = 1 everywhere the
+    occlusion scene under a sun disk map had 9x the plain variance; with β, 1/1.6 of it.)
+    On a convex object β = 1 and S_cv = U_cv sample by sample.
+
+    Measured variance of the pixel mean relative to ``plain`` (K = 8, 128², 64 spp, same
+    seeds; variance × render time in brackets, the extra kernel work and shadow ray
+    included): sphere 1/1200 [1/975] (``builtin:sunsky``), 1/1270 [1/1280]
+    (venice_sunset_1k), 1/1970 [1/1750] (rooitou_park_1k); occlusion scene, shadowed
+    1/21.9 [1/19.3], 1/4.5 [1/3.9], 1/16.6 [1/11.9]; bunny 1/34 [1/32], 1/4.7 [1/3.4],
+    1/15.9 [1/11.7]. The derivation and the benchmark are in docs/reference.md.
 
 Both keep the two independent seeds of the reference, so the noise correction
 (mean((s − a)(s − b))) and its bounds hold unchanged: the per-sample second moments the
@@ -88,9 +97,10 @@ ESTIMATORS = {
 }
 #: The estimator a render uses when none is named.
 DEFAULT_ESTIMATOR = "cv"
-#: Control order K of ``cv``: K = 8 removed 99.9 % of the per-sample variance on the
-#: sphere under three maps (K = 2: 98.7 %, K = 16: 99.94 %; module docstring), while the
-#: kernel's per-sample cost grows as (K+1)² (G_K at the normal).
+#: Control order K of ``cv``: on the sphere under ``builtin:sunsky`` (64², 64 spp) K = 2
+#: left 1/76 of the plain per-sample variance, K = 8 1/837, K = 16 1/1630, K = 32 1/1950
+#: (what remains is mostly G_K's variation over the pixel footprint), while the kernel's
+#: per-sample cost grows as (K+1)² (G_K at the normal): 8 is where the gain flattens.
 DEFAULT_CONTROL_ORDER = 8
 
 
@@ -123,6 +133,8 @@ class Control:
 
     order: int
     exitant: np.ndarray
+    dominant: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.array([0.0, 1.0, 0.0]))
 
     @classmethod
     def of(cls, rendered, order: int = DEFAULT_CONTROL_ORDER) -> Control:
@@ -133,19 +145,50 @@ class Control:
         order = check_order(order)
         sh = project(rendered, order)
         exitant = change_frame(sh.converted("exitant").coefficients, sh.world_to_basis)
-        return cls(order=order, exitant=np.asarray(exitant, dtype=np.float64))
+        return cls(order=order, exitant=np.asarray(exitant, dtype=np.float64),
+                   dominant=dominant_direction(rendered))
 
     def drjit_coefficients(self):
-        """:attr:`exitant` as one channel-major Dr.Jit Float array (3 (K+1)² values)."""
+        """:attr:`exitant` as one channel-major Dr.Jit Float array (3 (K+1)² values),
+        followed by :attr:`dominant` (3 values): data, not kernel literals."""
         import mitsuba as mi
 
-        return mi.Float(np.ascontiguousarray(self.exitant.T.ravel(), dtype=np.float32))
+        values = np.concatenate([self.exitant.T.ravel(), self.dominant])
+        return mi.Float(np.ascontiguousarray(values, dtype=np.float32))
 
     def to_json(self) -> dict:
         """What a render records of its estimator (the coefficients follow from the map)."""
         return {"estimator": "cv", "control_order": self.order,
                 "control": "kappa_K(n.w) = sum_{l<=K} Ahat_l (2l+1)/(4 pi^2) P_l(n.w); "
                            "G_K(n) = order-K E/pi of the map's exact SH"}
+
+
+def dominant_direction(rendered) -> np.ndarray:
+    """The world direction of the map's brightest node (Rec.709 luminance): where a sun
+    is. :attr:`Control.dominant`, whose visibility gates the shadowed control."""
+    from ..envmap.latlong import latlong_directions
+
+    latlong = rendered.latlong
+    luminance = latlong.data[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    local = latlong_directions(latlong.width, latlong.height).reshape(-1, 3)
+    d = np.asarray(latlong.to_world, dtype=np.float64) @ local[int(np.argmax(luminance))]
+    return d / np.linalg.norm(d)
+
+
+def dominant_lit(control_coefficients, count: int, scene, si, n, active):
+    """Dr.Jit: β of the shadowed control, 1.0 or 0.0 per camera sample: 0 where the
+    dominant direction is above the shading normal's horizon and blocked, else 1. A
+    function of the shading point alone (one deterministic shadow ray, no random
+    number), hence independent of the sample's emitter and cosine directions, so that
+    E[β (G_K − MC[L κ_K])] = E[β · 0] and the estimator stays unbiased for any β."""
+    import drjit as dr
+    import mitsuba as mi
+
+    d = mi.Vector3f(*(dr.gather(mi.Float, control_coefficients, 3 * count + i)
+                      for i in range(3)))
+    up = active & (dr.dot(n, d) > 0.0)
+    blocked = scene.ray_test(si.spawn_ray(d), up)
+    return dr.select(up & blocked, 0.0, 1.0)
 
 
 def control_terms(control: Control, coefficients, n, basis, d_e, weight_e, radiance_e,

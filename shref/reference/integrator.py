@@ -57,7 +57,7 @@ References
 from __future__ import annotations
 
 from ..sh.basis import real_sh_drjit
-from .control import Control, control_terms
+from .control import Control, control_terms, dominant_lit
 from .render_file import basis_channel_names
 
 __all__ = [
@@ -184,7 +184,10 @@ def _define_class():
                     d, dr.select(active_b, _mis_power(pdf_u, emitter_pdf) / pdf_u, 0.0),
                     radiance)
                 correction = mi.Color3f(*correction)
-                shadowed, unshadowed = shadowed + correction, unshadowed + correction
+                beta = dominant_lit(self.control_coefficients, (self.control.order + 1) ** 2,
+                                    scene, si, n, valid)
+                shadowed = dr.fma(correction, beta, shadowed)
+                unshadowed = unshadowed + correction
             shadowed = dr.select(valid, shadowed, 0.0)
             unshadowed = dr.select(valid, unshadowed, 0.0)
             aovs = [unshadowed[0], unshadowed[1], unshadowed[2]]

@@ -26,7 +26,9 @@ SQL words):
     ``traceback``), ``current`` (1 for the latest content of each map path under each
     settings key; older content stays as history), the settings JSON, the reference
     decisions judge against (``decision_reference``: the settings' one, ``auto`` resolved
-    by the render), timings (seconds:
+    by the render), the spp each reference render spent (``spent_spp``; with ``spp =
+    "auto"`` the total of its rounds) and the whole sampling record (``sampling_json``,
+    :func:`shref.measure.sequential.sampling_record`), timings (seconds:
     ``hash_s``, ``project_s``, ``render_s``, ``metrics_s``, ``task_s``; ``cpu_s``, the
     worker process's CPU time during the task), the worker
     (``host``, ``worker``, ``pid``, ``peak_rss_mib``) and versions (shref, Mitsuba,
@@ -81,9 +83,11 @@ _ENVIRONMENT = {"host": "host", "worker": "worker", "pid": "pid", "peak_rss_mib"
                 "drjit_threads": "drjit_threads"}
 _TASK_COLUMNS = ("task_key", "map", "map_hash", "scene", "settings_key", "settings_json",
                  "status", "current", "attempts", "error", "error_kind", "traceback", "run_id",
-                 "started_utc", "finished_utc", "decision_reference", *_TIMING, *_ENVIRONMENT)
+                 "started_utc", "finished_utc", "decision_reference", "spent_spp",
+                 "sampling_json", *_TIMING, *_ENVIRONMENT)
 #: columns added after the first release of the schema: added to older databases on open
-_ADDED = {"tasks": {**{c: "REAL" for c in _TIMING}, "decision_reference": "TEXT"},
+_ADDED = {"tasks": {**{c: "REAL" for c in _TIMING}, "decision_reference": "TEXT",
+                    "spent_spp": "INTEGER", "sampling_json": "TEXT"},
           "rows": {"vertex_floats": "INTEGER"}}
 
 
@@ -360,6 +364,9 @@ class SweepDatabase:
                   "traceback": result.traceback, "run_id": run_id,
                   "started_utc": result.started_utc, "finished_utc": result.finished_utc,
                   "decision_reference": result.decision_reference,
+                  "spent_spp": (result.sampling or {}).get("spp"),
+                  "sampling_json": json.dumps(result.sampling, sort_keys=True)
+                  if result.sampling else None,
                   **{c: result.timing.get(c) for c in _TIMING},
                   **{c: env.get(k) for c, k in _ENVIRONMENT.items()}}
         with self.transaction() as con:

@@ -141,6 +141,8 @@ class TaskResult:
     rows: list = dataclasses.field(default_factory=list)
     floors: list = dataclasses.field(default_factory=list)
     timing: dict = dataclasses.field(default_factory=dict)
+    #: how the reference was sampled (the measurement's ``sampling`` record)
+    sampling: dict = dataclasses.field(default_factory=dict)
     environment: dict = dataclasses.field(default_factory=dict)
     started_utc: str = ""
     finished_utc: str = ""
@@ -262,6 +264,7 @@ def run_task(task: SweepTask, *, variant: str | None = None, drjit_threads: int 
             result.decision_reference = getattr(m, "decision_reference",
                                                 task.settings.reference)
             result.timing.update({k: float(v) for k, v in m.timing.items()})
+            result.sampling = dict(getattr(m, "sampling", {}) or {})
             result.status = "done"
             result.environment = _environment()
     except ShrefInputError as exc:
