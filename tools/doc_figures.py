@@ -10,6 +10,8 @@ Used by ``tools/fill_docs.py``. Sources, relative to the repository root:
 * ``tests/hardening/corpus/``: the regression inputs (counted);
 * ``shref/limits.py``: the resource limits (its ``LIMITS`` literal, read without
   importing shref);
+* ``reports/bench-estimators/bench.json``: the committed ``shref bench --case
+  reference_estimators`` run (docs/reference.md);
 * ``reports/bench-sweep/bench.json``: the committed ``shref bench --case
   sweep_throughput`` run, ``reports/sweep-task-cost/task_cost*.json`` and
   ``reports/sweep-client-cost/client_cost.json`` (``benchmarks/sweep_task_cost.py``,
@@ -36,6 +38,7 @@ LIMITS_PY = "shref/limits.py"
 SWEEP_BENCH_JSON = "reports/bench-sweep/bench.json"
 TASK_COST_DIR = "reports/sweep-task-cost"
 CLIENT_COST_JSON = "reports/sweep-client-cost/client_cost.json"
+ESTIMATORS_BENCH_JSON = "reports/bench-estimators/bench.json"
 
 
 class SourceError(Exception):
@@ -75,6 +78,11 @@ class Sources:
     def sweep_bench(self) -> dict:
         """``reports/bench-sweep/bench.json``."""
         return self._json(SWEEP_BENCH_JSON, "schema", "shref-bench/1")
+
+    @property
+    def estimators_bench(self) -> dict:
+        """``reports/bench-estimators/bench.json``."""
+        return self._json(ESTIMATORS_BENCH_JSON, "schema", "shref-bench/1")
 
     def task_cost(self, scene: str = "sphere") -> dict:
         """``reports/sweep-task-cost/task_cost[_SCENE].json``."""
@@ -693,6 +701,14 @@ def _duration(seconds: float) -> str:
     return f"{seconds:.0f} s"
 
 
+def _run_line_of(b: dict) -> str:
+    """When and where a committed single-case bench run ran."""
+    m = b["machine"]
+    return (f"{_utc(b['started_utc'])}, {m['cpu_model']}, {m['cpu_count']} cores, "
+            f"`{m['variant']}`; load average {m['load_average'][0]:.2f} at start, "
+            f"{m['load_average_end'][0]:.2f} at end")
+
+
 def _sweep_run_line(src: Sources) -> str:
     b = src.sweep_bench
     m = b["machine"]
@@ -870,6 +886,36 @@ def sweep_gpu(src: Sources) -> str:
 
 
 #: block name (the marker's NAME) -> generator
+def _x(v: float) -> str:
+    """A ratio as ``1234x``, ``12.3x`` or ``1.23x``."""
+    return f"{v:.0f}x" if v >= 100 else f"{v:.1f}x" if v >= 10 else f"{v:.2f}x"
+
+
+def reference_estimators(src: Sources) -> str:
+    """docs/reference.md: cv against plain per scene and map, from the committed run."""
+    doc = src.estimators_bench
+    case = doc.get("cases", {}).get("reference_estimators") or {}
+    if case.get("status") != "ok":
+        raise SourceError(f"{ESTIMATORS_BENCH_JSON}: case reference_estimators did not run")
+    p = case["parameters"]
+    rows = [[r["scene"], r["map"], r["reference"], _x(r["variance_ratio"]),
+             _x(r["time_ratio"]), f"**{_x(r['gain_variance_x_time'])}**",
+             f"{r['plain_relative_noise_per_pixel']:.3g}",
+             f"{r['cv_relative_noise_per_pixel']:.3g}"] for r in case["rows"]]
+    table = _table(["scene", "map", "reference judged", "variance plain / cv",
+                    "time cv / plain", "gain (variance x time)", "pixel noise plain",
+                    "pixel noise cv"], rows)
+    gains = {r["scene"]: [] for r in case["rows"]}
+    for r in case["rows"]:
+        gains[r["scene"]].append(r["gain_variance_x_time"])
+    spans = "; ".join(f"{scene} {_span(g, _x)}" for scene, g in gains.items())
+    return (f"Committed run `reports/bench-estimators/` ({_run_line_of(doc)}; "
+            f"{p['width']}x{p['height']}, {p['spp']} spp per render, same seeds for both "
+            f"estimators): the same noise in this many times less render time: {spans}. "
+            f"Pixel noise: the standard deviation of one pixel's mean relative to the image "
+            f"mean at this spp (0 is a noise-free reference).\n\n{table}")
+
+
 BLOCKS: dict[str, Callable[[Sources], str]] = {
     "bench-readme": bench_readme,
     "bench-full": bench_full,
@@ -885,4 +931,5 @@ BLOCKS: dict[str, Callable[[Sources], str]] = {
     "sweep-projection": sweep_projection,
     "sweep-gpu": sweep_gpu,
     "sweep-readme": sweep_readme,
+    "reference-estimators": reference_estimators,
 }

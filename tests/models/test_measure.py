@@ -208,7 +208,9 @@ coefficients = "ad.json"
     assert main(["gate", str(gate), "--json", str(out)]) == 0, capsys.readouterr().out
     checks = json.loads(out.read_text())["checks"]
     assert [c["model"] for c in checks] == ["ambient-dice-bezier"] * 2
-    assert abs(checks[0]["value"] - checks[1]["value"]) < 1e-4
+    # the two fits differ (formula vs float32 lat-long): 2.2e-4 apart against the cv
+    # reference, whose noise no longer blurs it (measured); a wrong bake is >= 1e-2 off
+    assert abs(checks[0]["value"] - checks[1]["value"]) < 1e-3
 
 
 @pytest.mark.parametrize("body,needle", [

@@ -29,6 +29,14 @@ per seed, lobe at elevation 35°, azimuth 20°, seed 3: β = 0.9998 ± 0.0005 (l
 within 1.5 SE of 1; the test asserts SE_l <= 0.0033 for l = 0, 1, 2, 4, so it also fails
 if it loses its power. (Â_3 = 0: a 2 % change of it is no change; band 3's image
 is checked to be exactly zero instead.)
+
+Both estimators. On ``plain`` the fit tests the projection and Â_l against Mitsuba's
+own estimator. On ``cv`` (shref.reference.control) the reference is unbiased whatever
+Â_l is (its control's kernel and exact integral share them), so a wrong Â_l still moves
+β_l, now with far smaller standard errors; but the control's exact integral uses shref's
+projection, so a wrong projection would bias the ``cv`` reference the same way as the
+prediction: that is caught by the ``plain`` fit and by test_control.py's unbiasedness
+test (cv − plain on the same samples).
 """
 
 from __future__ import annotations
@@ -68,12 +76,12 @@ def _fit(x, y, variance):
     return beta, bread @ meat @ bread
 
 
-@pytest.fixture(scope="module")
-def fit():
+@pytest.fixture(scope="module", params=["plain", "cv"])
+def fit(request):
     rendered = RenderedMap.of(load_envmap(SPEC))
     sh = project(rendered, ORDER)
     r = render_reference("sphere", rendered, basis_order=ORDER, spp=512, resolution=(128, 128),
-                         seed=3, cache=False, progress=False)
+                         seed=3, cache=False, progress=False, estimator=request.param)
     sel = covered(r.mask)
     x = np.stack([_band_image(r, sh, b, sel) for b in BANDS.values()], axis=1)
     seeds = [r.shadowed[i][sel][:, 1].astype(np.float64) for i in (0, 1)]
