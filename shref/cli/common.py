@@ -343,7 +343,8 @@ def flags() -> dict[str, Flag]:
              check=_named("--max-spp", _max_spp)),
         Flag("--time-budget", "with --spp auto: no new round of samples that would end past "
                               "this many seconds of measuring (default: none)",
-             kwargs={"type": float, "metavar": "SECONDS"}, check=_time_budget),
+             kwargs={"type": float, "metavar": "SECONDS"},
+             check=_named("--time-budget", _time_budget)),
         Flag("--estimator", f"the reference's estimator: cv (the control variate, unbiased, "
                             f"far less noise) or plain (Mitsuba's direct) (default: "
                             f"{base['estimator']})",
