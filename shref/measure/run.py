@@ -208,6 +208,9 @@ class Measurement:
     transfer: object | None = dataclasses.field(default=None, repr=False)
     #: how the reference was sampled (:func:`shref.measure.sequential.sampling_record`)
     sampling: dict = dataclasses.field(default_factory=dict)
+    #: while a sequential round decides: only the decision reference is measured
+    #: (:meth:`complete` adds the others once the run has stopped)
+    decisive_only: bool = False
 
     @classmethod
     def of(cls, settings: RunSettings, rendered: RenderedMap, render: ReferenceRender,
@@ -227,7 +230,28 @@ class Measurement:
     def references(self) -> tuple[str, ...]:
         """The references measured against: those of
         :data:`~shref.reference.result.REFERENCES` the render holds."""
-        return tuple(r for r in REFERENCES if r in self.render.references)
+        refs = tuple(r for r in REFERENCES if r in self.render.references)
+        return (self.decision_reference,) if self.decisive_only else refs
+
+    def complete(self, render: ReferenceRender | None = None) -> None:
+        """Measure every prediction against every reference of ``render`` (default: the
+        current one; a render with the GI reference attached may replace it), after a
+        sequential round measured the decision reference alone."""
+        t0 = time.perf_counter()
+        if render is not None:
+            self.render = render
+            for ref in render.references:
+                if ref not in self.noise_floor:
+                    self.noise_floor[ref] = noise_floor(*render.reference(ref), render.mask)
+                    self.floor_metrics[ref] = _floor_metrics(render, ref)
+        self.decisive_only = False
+        for key, prediction in self.predictions.items():
+            for ref in self.references:
+                if ref not in self.metrics[key]:
+                    self.metrics[key][ref] = error_metrics(
+                        prediction.image, *self.render.reference(ref), self.render.mask,
+                        errors=self.pixel_errors(key, ref), pair=prediction.pair)
+        self.timing["metrics_s"] = self.timing.get("metrics_s", 0.0) + time.perf_counter() - t0
 
     def add(self, prediction: Prediction) -> Prediction:
         """Measure ``prediction`` against every reference and keep it (key must be new)."""
@@ -349,7 +373,8 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
     rounds: list[dict] = []
     while True:
         m = _measure_render(settings, rendered, render, projection, gi, progress=progress,
-                            predict=predict, project_s=t1 - t0, render_s=render_s)
+                            predict=predict, project_s=t1 - t0, render_s=render_s,
+                            decisive=sequential)
         if not sequential:
             m.sampling = sampling_record(settings, m.render)
             return m
@@ -361,6 +386,13 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
         if more is None:
             m.sampling = sampling_record(settings, m.render, rounds=rounds, stopped=stopped,
                                          pending=pending)
+            t2 = time.perf_counter()
+            full = m.render
+            if "prt-interreflected" in resolve_auto(settings.occlusion, full) \
+                    and full.gi is None:  # the GI reference "auto" shows beside the treatment
+                full = attach_gi(full, rendered, gi, cache=settings.cache, progress=progress)
+            m.timing["render_s"] += time.perf_counter() - t2
+            m.complete(full)
             return m
         t2 = time.perf_counter()
         render = extend_reference(m.render, rendered, more, cache=settings.cache,
@@ -372,16 +404,19 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
 
 def _measure_render(settings: RunSettings, rendered: RenderedMap, render: ReferenceRender,
                     projection: SHCoefficients, gi, *, progress: bool, predict: bool,
-                    project_s: float, render_s: float) -> Measurement:
+                    project_s: float, render_s: float, decisive: bool = False) -> Measurement:
     """The measurement of one render: treatments resolved, the GI reference attached
-    where ``auto`` needs it, every prediction measured."""
+    where ``auto`` needs it, every prediction measured. ``decisive``: a sequential round,
+    measured against the decision reference only (no GI attached for ``auto``; the caller
+    completes the measurement of the last round)."""
     t1 = time.perf_counter()
     treatments = resolve_auto(settings.occlusion, render)
-    if "prt-interreflected" in treatments and render.gi is None:  # "auto" on an occluded view
+    if "prt-interreflected" in treatments and render.gi is None and not decisive:
         render = attach_gi(render, rendered, gi, cache=settings.cache, progress=progress)
     m = Measurement.of(settings, rendered, render, projection,
                        timing={"project_s": project_s,
                                "render_s": render_s + time.perf_counter() - t1})
+    m.decisive_only = decisive
     if predict:
         with _prediction_progress(m, progress):
             _add_predictions(m, settings, treatments, progress)

@@ -161,3 +161,14 @@ threshold = 0.5
     check = json.loads(out.read_text())["checks"][0]
     sampling = check["details"]["metrics"]["measured"]["sampling"]
     assert sampling["rule"] == "auto" and sampling["stopped"] == "decided"
+
+
+def test_the_last_round_is_measured_against_every_reference():
+    """Rounds measure the decision reference alone; the run's result has every reference
+    (the GI one that --occlusion auto shows beside prt-interreflected included)."""
+    m = measure(_settings(scene="occlusion", occlusion="auto", resolution=(12, 12),
+                          orders=(0, 2)), progress=False)
+    assert m.sampling["rule"] == "auto" and not m.decisive_only
+    assert m.references == ("unshadowed", "shadowed", "gi")
+    assert all(set(v) == set(m.references) for v in m.metrics.values())
+    assert set(m.noise_floor) == set(m.references)
