@@ -28,7 +28,8 @@ GI = {"render", "transfer", "report", "recommend", "sweep"}
 EXPECTED = {
     **{name: MAP for name in ("layout", "force-layout", "rows", "frame", "rotate",
                               "colour-space", "nonfinite", "negative")},
-    "orders": MEASURE, "spp": MEASURE, "resolution": MEASURE, "no-cache": MEASURE,
+    "orders": MEASURE, "spp": DECIDE, "resolution": MEASURE, "no-cache": MEASURE,
+    "estimator": MEASURE, "max-spp": DECIDE, "time-budget": DECIDE,
     "window": {"project", "report", "recommend", "sweep"},
     "seed": {"project", "render", "transfer", "report", "recommend", "sweep"},
     "no-progress": {"render", "report", "recommend", "sweep", "gate", "bench"},
@@ -36,6 +37,10 @@ EXPECTED = {
     "metric": {"recommend", "sweep"},
     "bounces": GI, "albedo": GI, "gi": {"render", "transfer", "sweep"},
 }
+
+#: (command, option) -> why it is that command's own, not the shared flag of that name
+OWN = {("render", "--spp"): "a render decides nothing: a number (default 256), not "
+                            "the measuring commands' N|auto"}
 
 #: command -> old spellings it still accepts (README, "Renamed options")
 DEPRECATED = {
@@ -71,7 +76,7 @@ def test_shared_flags_have_the_common_definition(command):
             continue
         for option in action.option_strings:
             flag = table.get(option)
-            if flag is None:
+            if flag is None or (command, option) in OWN:
                 continue
             seen.add(flag.name)
             assert action.option_strings == [flag.option], (command, option)
@@ -147,8 +152,11 @@ def test_defaults_are_the_measurement_defaults():
         assert (fields["gi_max_depth"], fields["gi_albedo"]) == \
             (base.gi_max_depth, base.gi_albedo), argv
     render = _parse(["render", "sphere", "--envmap", "m.exr", "-o", "x"])
-    assert (tuple(render.orders), render.spp, render.resolution) == \
-        (base.orders, base.spp, base.resolution)
+    assert (tuple(render.orders), render.resolution, render.estimator) == \
+        (base.orders, base.resolution, base.estimator)
+    from shref.cli.render import FIXED_SPP
+
+    assert render.spp == FIXED_SPP  # a render decides nothing: a number, not auto
     assert _parse(["render", "sphere", "--envmap", "m.exr", "-o", "x", "--resolution",
                    "scene"]).resolution is None  # the scene file's own film
 

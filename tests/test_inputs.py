@@ -251,12 +251,14 @@ def test_fifos_refused_not_read(tmp_path, capsys):
         timer.cancel()
 
 
-def test_non_finite_render_refused_with_the_map_named(tmp_path, capsys):
+@pytest.mark.parametrize("estimator", ["plain", "cv"])
+def test_non_finite_render_refused_with_the_map_named(tmp_path, capsys, estimator):
     # finite texels near float32 max: Mitsuba's float32 sums of 2 spp overflow to infinity
-    # (1 spp has no sum; measured: finite)
+    # (1 spp has no sum; measured: finite); cv: the control's coefficients overflow first
+    # (and a NaN sample would be zeroed by the film, silently: refused before rendering)
     path = write_exr(tmp_path / "huge.exr", np.full((8, 16, 3), 3e38, np.float32))
     assert main(["render", "sphere", "--envmap", str(path), *RENDER, "--spp", "2",
-                 "--no-cache", "-o", str(tmp_path / "r")]) == 2
+                 "--estimator", estimator, "--no-cache", "-o", str(tmp_path / "r")]) == 2
     line = _error(capsys)
     assert str(path) in line and "not finite" in line
     assert not (tmp_path / "r").exists()

@@ -39,7 +39,8 @@ if TYPE_CHECKING:
 __all__ = ["Flag", "Deprecated", "flags", "add_flags", "add_deprecated", "check_flags",
            "dash_value_options", "join_dash_values", "MAP_FLAGS", "MEASURE_FLAGS",
            "GI_FLAGS", "envmap_options", "envmap_from_args", "settings_from_args",
-           "occlusion_fields", "sampling_fields", "gi_fields", "wants_gi", "measurement_defaults",
+           "occlusion_fields", "sampling_fields", "check_spp_option", "gi_fields", "wants_gi",
+           "measurement_defaults",
            "default_bounces", "add_force_option", "scene_inputs"]
 
 #: The map-reader flags (every command that reads a map takes all of them).
@@ -144,6 +145,14 @@ def _spp(value: str) -> int | str:
         raise ShrefInputError(f"--spp must be a whole number or 'auto', got {value!r}") \
             from None
     return check_spp(check_int("--spp", number, 1), what="--spp")
+
+
+def check_spp_option(value: str) -> int:
+    """``--spp N`` of a command that takes a number only (``shref render``)."""
+    number = _spp(value)
+    if number == "auto":
+        raise ShrefInputError("--spp must be a whole number here, got 'auto'")
+    return number
 
 
 def _max_spp(value: int) -> int:

@@ -25,14 +25,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        "of each order, and with --gi the GI reference.")
     p.add_argument("scene", help="built-in scene name or Mitsuba XML file")
     p.add_argument("--envmap", required=True, help="image file or builtin:NAME")
-    add_flags(p, "orders", "spp", "estimator", "resolution", "seed", "no-cache", "no-progress")
-    # a render decides nothing, so it has no rounds to stop: a fixed count by default
-    p.set_defaults(spp=FIXED_SPP)
-    for action in p._actions:
-        if "--spp" in action.option_strings:
-            action.help = (f"samples per pixel of each of the two independent reference "
-                           f"renders (default: {FIXED_SPP}; no 'auto': a render decides "
-                           f"nothing)")
+    add_flags(p, "orders", "estimator", "resolution", "seed", "no-cache", "no-progress")
+    # a render decides nothing, so it has no rounds to stop: a number, not the shared
+    # --spp N|auto of the measuring commands
+    p.add_argument("--spp", default=str(FIXED_SPP), metavar="N",
+                   help=f"samples per pixel of each of the two independent reference renders "
+                        f"(default: {FIXED_SPP})")
     p.add_argument("--coefficients", default=None, help="SH coefficients JSON to reconstruct "
                    "(default: exact projection of the map to max(orders))")
     p.add_argument("-o", "--output", required=True, help="output directory (render.exr, "
@@ -53,10 +51,13 @@ def run(args: argparse.Namespace) -> int:
     from ..sh import load_coefficients, project
     from .common import gi_fields
 
-    if args.spp == "auto":
+    if str(args.spp).strip().lower() == "auto":
         raise ShrefInputError("--spp auto stops when a run's decisions are resolved, and "
                               "shref render makes none: give --spp N (default "
                               f"{FIXED_SPP})")
+    from .common import check_spp_option
+
+    args.spp = check_spp_option(args.spp)
     check_output_dir(args.output, command="render", force=args.force,
                      inputs=[*input_paths(args.envmap, args.coefficients),
                              *scene_inputs(args.scene)])

@@ -34,7 +34,7 @@ __all__ = ["recommend", "recommend_table", "Recommendation", "cheapest", "map_se
 
 def map_settings(envmap_spec: str, *, scene: str = "sphere", tolerance: float,
                  metric: str = "rel_rmse", window: str | None = "hann", max_order: int = 8,
-                 spp: int = 64, resolution=(96, 96), reference: str = "auto",
+                 spp: int | str = "auto", resolution=(96, 96), reference: str = "auto",
                  envmap_options=None, models=(), occlusion=(),
                  gi_max_depth: int | None = None, gi_albedo: float | None = None,
                  bakes=()) -> RunSettings:
@@ -60,7 +60,7 @@ def cheapest(m: Measurement, *, budget: int | None = None) -> Recommendation:
 
 def recommend(envmap_spec: str, *, scene: str = "sphere", tolerance: float,
               metric: str = "rel_rmse", window: str | None = "hann", max_order: int = 8,
-              spp: int = 64, resolution=(96, 96), reference: str = "auto",
+              spp: int | str = "auto", resolution=(96, 96), reference: str = "auto",
               progress: bool = False, envmap_options=None, models=(),
               budget: int | None = None, occlusion=(), gi_max_depth: int | None = None,
               gi_albedo: float | None = None) -> Recommendation:

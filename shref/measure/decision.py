@@ -331,7 +331,7 @@ def decide_measurement(measurement, *, tolerances: Iterable[float] | None = None
         tolerances = {*DEFAULT_LADDER, s.tolerance}
     unshadowed = ({k: measurement.metrics[k]["unshadowed"] for k in measurement.predictions}
                   if "unshadowed" in measurement.references else {})
-    ctx = DecisionContext(spp=int(measurement.render.metadata["spp"]),
+    ctx = DecisionContext(spp=measurement.spent_spp,
                           render_s=measurement.timing.get("render_s"),
                           window=s.window, unshadowed=unshadowed)
     answer = decide(candidates_of(measurement, ref), measurement.floor_metrics[ref],

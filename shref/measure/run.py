@@ -233,6 +233,13 @@ class Measurement:
         refs = tuple(r for r in REFERENCES if r in self.render.references)
         return (self.decision_reference,) if self.decisive_only else refs
 
+    @property
+    def spent_spp(self) -> int | None:
+        """Samples per pixel each reference render spent (a sequential run's total), or
+        None when the render does not say (and the settings give no number)."""
+        spp = self.render.metadata.get("spp", self.settings.spp)
+        return int(spp) if isinstance(spp, int) else None
+
     def complete(self, render: ReferenceRender | None = None) -> None:
         """Measure every prediction against every reference of ``render`` (default: the
         current one; a render with the GI reference attached may replace it), after a

@@ -107,7 +107,8 @@ def sampling_record(settings, render, *, rounds: list[dict] | None = None,
     from .names import INTERVAL_METRICS
 
     meta = render.metadata
-    out = {"estimator": meta.get("estimator", "plain"), "spp": int(meta["spp"]),
+    out = {"estimator": meta.get("estimator", "plain"),
+           "spp": int(meta.get("spp", settings.spp)),
            "renders": 2, "rule": "auto" if rounds is not None else "fixed"}
     if meta.get("control_order") is not None:
         out["control_order"] = meta["control_order"]

@@ -81,7 +81,7 @@ import math
 
 import numpy as np
 
-from ..errors import UnknownNameError
+from ..errors import ShrefInputError, UnknownNameError
 from ..sh.irradiance import cosine_lobe_coefficients
 from ..sh.orders import check_order
 
@@ -145,6 +145,14 @@ class Control:
         order = check_order(order)
         sh = project(rendered, order)
         exitant = change_frame(sh.converted("exitant").coefficients, sh.world_to_basis)
+        with np.errstate(over="ignore", invalid="ignore"):
+            finite = np.all(np.isfinite(np.asarray(exitant, dtype=np.float32)))
+        if not finite:  # the kernel's float32 sums would be NaN, which films zero silently
+            raise ShrefInputError(
+                "the reference render under this map is not finite: its SH "
+                "coefficients overflow float32 (largest texel "
+                f"{float(np.max(rendered.latlong.data)):.3g}); scale the map down",
+                getattr(rendered.source, "source", None) or rendered.name)
         return cls(order=order, exitant=np.asarray(exitant, dtype=np.float64),
                    dominant=dominant_direction(rendered))
 

@@ -41,6 +41,7 @@ from ..measure import metrics as M
 from ..measure.decision import decide_measurement
 from ..measure.recommend import recommend, recommend_treated
 from ..measure.run import Measurement, images_from_moments, measure
+from ..measure.sequential import sampling_record
 from ..measure.settings import RunSettings
 from ..outputs import output_directory
 from ..sh.coefficients import SHREF_CONVENTION
@@ -221,6 +222,7 @@ def metrics_document(m: Measurement) -> dict:
     rec = recommend(m)
     shown = rec.windowed if s.window is not None and rec.windowed is not None else rec
     w, h = m.render.resolution
+    sampling = m.sampling or sampling_record(s, m.render)
     return {
         "format": METRICS_FORMAT,
         "shref_version": __version__,
@@ -250,8 +252,8 @@ def metrics_document(m: Measurement) -> dict:
                                    "Mitsuba renders",
                        "window": s.window,
                        "provenance": _jsonable(m.projection.provenance)},
-        "spp": int(m.render.metadata["spp"]),
-        "sampling": m.sampling,
+        "spp": int(sampling["spp"]),
+        "sampling": sampling,
         "resolution": [int(w), int(h)],
         "orders": list(s.orders),
         "per_order": {str(o): {ref: m.metrics[p.key][ref] for ref in m.references}

@@ -101,7 +101,8 @@ class SettingsGroup:
         s = self.settings
         res = s.get("resolution")
         res = "film" if res is None else f"{res[0]}×{res[1]}"
-        return (f"{self.scene} · {s.get('spp')} spp × 2 seeds · {res} · orders "
+        spp = "spp auto" if s.get("spp") == "auto" else f"{s.get('spp')} spp"
+        return (f"{self.scene} · {spp} × 2 seeds · {res} · orders "
                 f"{min(s['orders'])}–{max(s['orders'])}"
                 + (f" · window {s['window']}" if s.get("window") else ""))
 
