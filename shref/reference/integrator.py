@@ -43,6 +43,14 @@ sample (so every channel sees identical pixel filtering and footprint):
     per-sample reconstructions, with no coefficient in the kernel.
 The film's alpha channel is the coverage (1 where the camera ray hits a shape).
 
+Estimator. With a :class:`~shref.reference.control.Control` (``make_integrator(...,
+control=...)``, the ``cv`` estimator) the ``shadowed`` and ``unshadowed`` estimates, and
+their squares, are those of :mod:`shref.reference.control`: the same samples plus the
+control's correction G_K(n) − MC[L κ_K] (times β, the dominant direction's visibility,
+for ``shadowed``), which consumes no random numbers. Without one (``plain``) they are the
+plain estimates above, bit for bit as before the control existed. The other channels do
+not depend on the estimator.
+
 Every channel is 0 for a camera ray that misses (so pixel values are premultiplied by
 coverage at silhouettes) and the film must use the ``box`` pixel filter so no sample
 leaks into a neighbouring pixel.
