@@ -17,17 +17,20 @@ the sphere, occlusion and bunny scenes. ``--quick``: 32x32, 8 spp, sunsky only.
 
 from __future__ import annotations
 
+import functools
 import math
+import time
 
 import numpy as np
 
-from ..harness import BenchContext, CaseResult, register_case, timing
+from ..harness import BenchContext, CaseResult, register_case
 from .sweep import _shared_data
 
 __all__ = ["reference_estimators"]
 
 #: warm calls timed per estimator (each call of render_reference is two renders)
-RUNS = 3
+RUNS = 5
+ESTIMATORS = ("plain", "cv")
 SCENES = {"sphere": "unshadowed", "occlusion": "shadowed", "bunny": "shadowed"}
 REAL_MAPS = ("venice_sunset_1k.hdr", "rooitou_park_1k.hdr")
 
@@ -56,21 +59,26 @@ def reference_estimators(ctx: BenchContext) -> CaseResult:
     for map_name, spec in maps.items():
         rendered = RenderedMap.of(load_envmap(spec))
         for scene, reference in SCENES.items():
+            renders = {estimator: functools.partial(
+                render_reference, scene, rendered, spp=spp, resolution=(side, side), seed=11,
+                estimator=estimator, cache=False, progress=False) for estimator in ESTIMATORS}
+            for render in renders.values():
+                render()  # compiles the kernel
+            times = {estimator: [] for estimator in ESTIMATORS}
+            for _ in range(runs):  # alternating, so load from others hits both alike
+                for estimator, render in renders.items():
+                    t0 = time.perf_counter()
+                    render()
+                    times[estimator].append((time.perf_counter() - t0) * 1e3 / 2.0)
             out = {}
-            for estimator in ("plain", "cv"):
-                def render(estimator=estimator, scene=scene, rendered=rendered):
-                    return render_reference(scene, rendered, spp=spp, resolution=(side, side),
-                                            seed=11, estimator=estimator, cache=False,
-                                            progress=False)
-
-                t = timing(render, runs)  # the warm-up call compiles
+            for estimator, render in renders.items():
                 r = render()
                 sel = r.mask >= 1.0
                 a, b = getattr(r, reference)
-                var = float(getattr(r, f"{reference}_variance")[:, sel].mean())
                 out[estimator] = {
-                    "ms": t["median"] / 2.0,  # per render: a call makes two
-                    "variance": var,
+                    "ms": min(times[estimator]),  # per render (a call makes two)
+                    "ms_median": sorted(times[estimator])[len(times[estimator]) // 2],
+                    "variance": float(getattr(r, f"{reference}_variance")[:, sel].mean()),
                     "two_seed_variance": float(np.mean((a - b)[sel] ** 2) / 2.0),
                     "mean": float(getattr(r, reference)[:, sel].mean()),
                 }
@@ -79,6 +87,8 @@ def reference_estimators(ctx: BenchContext) -> CaseResult:
                 "scene": scene, "map": map_name, "reference": reference,
                 "spp": spp, "pixels": side * side,
                 "plain_ms_per_render": p["ms"], "cv_ms_per_render": c["ms"],
+                "plain_ms_per_render_median": p["ms_median"],
+                "cv_ms_per_render_median": c["ms_median"],
                 "plain_variance": p["variance"], "cv_variance": c["variance"],
                 "plain_two_seed_variance": p["two_seed_variance"],
                 "cv_two_seed_variance": c["two_seed_variance"],
@@ -91,8 +101,10 @@ def reference_estimators(ctx: BenchContext) -> CaseResult:
                 / math.sqrt(p["variance"] / sel.sum()),
             })
     notes = [
-        f"{side}x{side} px, {spp} spp per render, seed 11, control order 8; times are "
-        f"medians of {runs} warm calls of render_reference (two renders each) per estimator",
+        f"{side}x{side} px, {spp} spp per render, seed 11, control order 8; times per "
+        f"render are the minimum (and median) of {runs} warm calls of render_reference "
+        "(two renders each) per estimator, the estimators' calls alternating so that load "
+        "from other processes hits both alike; the gain uses the minima",
         "gain = (variance x time per render) of plain / that of cv: how many times less "
         "render time cv needs for the same noise; variance = mean per-pixel variance of "
         "the pixel mean over fully covered pixels (two_seed_* = mean((a-b)^2)/2, a check)",
