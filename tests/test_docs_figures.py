@@ -23,7 +23,8 @@ SCRIPT = REPO / "tools" / "fill_docs.py"
 SOURCES = ["README.md", "docs", "reports/bench/bench.json",
            "reports/sphere-sunsky/metrics.json", "reports/sphere-sunsky/index.html",
            "tests/hardening/corpus", "shref/limits.py", "reports/bench-sweep/bench.json",
-           "reports/sweep-task-cost", "reports/sweep-client-cost"]
+           "reports/sweep-task-cost", "reports/sweep-client-cost",
+           "reports/bench-estimators/bench.json"]
 
 
 def _run(root: Path, *args: str) -> subprocess.CompletedProcess:
