@@ -286,17 +286,33 @@ def test_errors_never_quote_the_file(tmp_path, capsys):
 
 def test_a_folder_of_maps_is_a_library_not_a_cube(tmp_path, capsys):
     """A folder holding one cube's six faces among other maps was read as that cube; now a
-    folder of more than six images is refused unless the cube is given explicitly."""
+    folder is a library everywhere (six faces alone too): a cube is given explicitly."""
     lib = tmp_path / "lib"
     lib.mkdir()
     for face in ("px", "nx", "py", "ny", "pz", "nz"):
         write_exr(lib / f"sky_{face}.exr", np.full((4, 4, 3), 0.5, np.float32))
-    assert _project(lib, tmp_path / "six.json") == 0  # only the six faces: a cube
-    write_exr(lib / "other.exr", np.full((8, 16, 3), 0.5, np.float32))
-    assert _project(lib, tmp_path / "c.json") == 2
-    line = _error(capsys)
-    assert str(lib) in line and "a folder of maps is a library" in line
+    for extra in (False, True):  # only the six faces, then with another map beside them
+        if extra:
+            write_exr(lib / "other.exr", np.full((8, 16, 3), 0.5, np.float32))
+        assert _project(lib, tmp_path / "c.json") == 2
+        line = _error(capsys)
+        assert str(lib) in line and "a folder of maps is a library" in line
+        assert "--layout cube-faces" in line and not (tmp_path / "c.json").exists()
     assert _project(lib / "sky_{face}.exr", tmp_path / "p.json") == 0
     assert _project(lib, tmp_path / "d.json", "--layout", "cube-faces") == 0
-    np.testing.assert_array_equal(_c00(tmp_path / "p.json"), _c00(tmp_path / "six.json"))
-    np.testing.assert_array_equal(_c00(tmp_path / "d.json"), _c00(tmp_path / "six.json"))
+    np.testing.assert_array_equal(_c00(tmp_path / "d.json"), _c00(tmp_path / "p.json"))
+
+
+def test_a_square_image_needs_layout_probe(tmp_path, capsys):
+    """A square image is one face of a cube as often as an angular probe: read as a probe
+    only when told (--layout probe) or when its name says so."""
+    face = write_exr(tmp_path / "sky_px.exr", np.full((8, 8, 3), 0.5, np.float32))
+    assert _project(face, tmp_path / "c.json") == 2
+    line = _error(capsys)
+    assert str(face) in line and "--layout probe" in line and "square 8x8" in line
+    assert not (tmp_path / "c.json").exists()
+    assert _project(face, tmp_path / "c.json", "--layout", "probe") == 0
+    named = tmp_path / "grace_probe.exr"
+    named.write_bytes(face.read_bytes())
+    assert _project(named, tmp_path / "n.json") == 0  # named a probe
+    np.testing.assert_array_equal(_c00(tmp_path / "n.json"), _c00(tmp_path / "c.json"))

@@ -98,9 +98,13 @@ class LatLongEnvMap(EnvMap):
         y = v * (h - 1)
         i0 = np.clip(np.floor(y).astype(np.int64), 0, h - 2)
         ty = (y - i0)[:, None]
-        data = self.data.astype(np.float64)
-        top = data[i0, j0] * (1 - tx) + data[i0, j1] * tx
-        bottom = data[i0 + 1, j0] * (1 - tx) + data[i0 + 1, j1] * tx
+        data = self.data  # texels gathered first, then widened: memory O(directions)
+
+        def at(i, j):
+            return data[i, j].astype(np.float64)
+
+        top = at(i0, j0) * (1 - tx) + at(i0, j1) * tx
+        bottom = at(i0 + 1, j0) * (1 - tx) + at(i0 + 1, j1) * tx
         return top * (1 - ty) + bottom * ty
 
     def to_mitsuba(self, *, scale: float = 1.0) -> dict:

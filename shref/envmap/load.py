@@ -3,13 +3,15 @@
 Layouts (:data:`LAYOUTS`): ``latlong``, ``cube-faces``, ``cube-stacked``,
 ``cross-horizontal``, ``cross-vertical``, ``probe``. ``layout="auto"`` decides, in order:
 
-1. a directory holding at most six images, or a path containing ``{face}``:
-   ``cube-faces`` (a folder of more maps is a library, refused here: one cube is given as a
-   ``{face}`` pattern or with ``layout="cube-faces"``);
+1. a path containing ``{face}``: ``cube-faces``; a directory is refused: a folder of maps
+   is a library everywhere (:func:`shref.envmap.library.expand_maps`), and one cube is
+   given explicitly, as a ``{face}`` pattern or with ``layout="cube-faces"``;
 2. the OpenEXR ``envmap`` attribute (``LATLONG`` -> ``latlong`` with the OpenEXR column
    convention, ``CUBE`` -> ``cube-stacked``);
 3. the aspect ratio W:H: 2:1 (also 2H-1 and 2(H-1) wide) ``latlong``, 1:6
-   ``cube-stacked``, 4:3 ``cross-horizontal``, 3:4 ``cross-vertical``, 1:1 ``probe``;
+   ``cube-stacked``, 4:3 ``cross-horizontal``, 3:4 ``cross-vertical``; 1:1 ``probe`` only
+   for a file named as one (``probe`` in its name): a square image is as likely one face
+   of a cube, so any other square file needs ``layout="probe"`` (``--layout probe``);
 
 anything else is a :class:`~shref.errors.ShrefInputError` listing the ``layout=`` choices.
 
@@ -91,7 +93,13 @@ def _detect_layout(path: Path, image) -> str:
     if 4 * w == 3 * h and w % 3 == 0:
         return "cross-vertical"
     if w == h:
-        return "probe"
+        if "probe" in path.name.lower():
+            return "probe"
+        raise ShrefInputError(
+            f"a square {w}x{h} image is an angular light probe or one face of a cube, and "
+            "nothing in the file says which; pass --layout probe (layout='probe') to read it "
+            "as a probe, or give the six faces of a cube as a pattern such as "
+            "'sky_{face}.hdr'", path)
     raise ShrefInputError(
         f"cannot tell the layout of a {w}x{h} image (not 2:1, 1:6, 4:3, 3:4 or 1:1, and no "
         f"OpenEXR envmap attribute); pass layout= one of {', '.join(LAYOUTS)}",
@@ -99,20 +107,12 @@ def _detect_layout(path: Path, image) -> str:
     )
 
 
-def _check_cube_folder(path: Path) -> None:
-    """A folder read as a cube without ``layout=`` must hold only the six faces."""
-    from .imageio import IMAGE_SUFFIXES
-
-    try:
-        images = [f for f in path.iterdir()
-                  if f.suffix.lower() in IMAGE_SUFFIXES and not f.name.startswith(".")]
-    except OSError as exc:
-        raise ShrefInputError(f"cannot list the folder: {exc.strerror or exc}", path) from None
-    if len(images) > 6:
-        raise ShrefInputError(
-            f"folder holds {len(images)} images, not the six faces of one cube: a folder of "
-            "maps is a library (shref sweep, shref recommend); give one cube as a pattern "
-            "such as 'sky_{face}.hdr', or --layout cube-faces", path)
+def _refuse_folder(path: Path) -> None:
+    """A folder without ``layout="cube-faces"`` is a library, never one map."""
+    raise ShrefInputError(
+        "is a folder: a folder of maps is a library (shref sweep, shref recommend take "
+        "one); give one cube map as a pattern such as 'sky_{face}.hdr', or the folder of "
+        "its six faces with --layout cube-faces", path)
 
 
 #: OpenEXR envmap attribute -> the layouts that agree with it
@@ -220,8 +220,8 @@ def load_envmap(path: str | PathLike, layout: str = "auto", *, frame=None,
         _check_layout_against_header(p, layout)
     if layout == "auto":
         if p.is_dir():
-            _check_cube_folder(p)
-        if "{face}" in spec or p.is_dir():
+            _refuse_folder(p)
+        if "{face}" in spec:
             layout = "cube-faces"
         else:
             image = read_image(p)

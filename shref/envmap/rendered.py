@@ -55,7 +55,7 @@ class RenderedMap:
         (a baseline of another map is told apart by this; ``shref gate --baseline``)."""
         h = hashlib.sha256()
         h.update(repr((self.latlong.data.shape, str(self.latlong.data.dtype))).encode())
-        h.update(np.ascontiguousarray(self.latlong.data).tobytes())
+        h.update(memoryview(np.ascontiguousarray(self.latlong.data)).cast("B"))  # no copy
         h.update(np.asarray(self.latlong.to_world, np.float64).tobytes())
         return h.hexdigest()
 

@@ -323,6 +323,7 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
     treatments = resolve_auto(settings.occlusion, render)
     if "prt-interreflected" in treatments and render.gi is None:  # "auto" on an occluded view
         render = attach_gi(render, rendered, gi, cache=settings.cache, progress=progress)
+    _release_render_memory()
     t2 = time.perf_counter()
     m = Measurement.of(settings, rendered, render, projection,
                        timing={"project_s": t1 - t0, "render_s": t2 - t1})
@@ -330,6 +331,19 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
         with _prediction_progress(m, progress):
             _add_predictions(m, settings, treatments, progress)
     return m
+
+
+def _release_render_memory() -> None:
+    """Hand the memory of the finished render's Mitsuba scene (its envmap emitter holds
+    about 3x the map's float32 size, docs/hardening.md "Memory") back to the system:
+    Dr.Jit keeps freed allocations in a cache of its own, which would otherwise sit under
+    every later stage (fits, images) and raise the run's peak by that much."""
+    import gc
+
+    import drjit as dr
+
+    gc.collect()
+    dr.flush_malloc_cache()
 
 
 @contextlib.contextmanager

@@ -263,12 +263,12 @@ def _gauss_cells(latlong: LatLongEnvMap, axes: np.ndarray) -> np.ndarray:
     s = (g + 1.0) / 2.0
     gw = gw / 2.0
     dt, dp = math.pi / (h - 1), 2.0 * math.pi / w
-    data = latlong.data.astype(np.float64)
+    data = latlong.data  # float32; each row is widened in the loop (no float64 copy)
     nxt = np.roll(np.arange(w), -1)
     out = np.zeros((axes.shape[0], 3))
     local_axes = axes @ latlong.to_world
     for i in range(h - 1):
-        top, bottom = data[i], data[i + 1]
+        top, bottom = data[i].astype(np.float64), data[i + 1].astype(np.float64)
         for a, wa in zip(s, gw, strict=True):
             theta = (i + a) * dt
             row = (1 - a) * top + a * bottom  # (W, 3) along θ

@@ -174,11 +174,13 @@ def envmap_preview(envmap, *, width: int = 512) -> np.ndarray:
 
     Exposure: its 99th-percentile luminance maps to 1 (a sun saturates, the sky shows).
     """
-    data = np.asarray(envmap.to_latlong().data, dtype=np.float64)
+    data = envmap.to_latlong().data
     h, w = data.shape[:2]
     f = max(1, w // width)
     hh, ww = (h // f) * f, (w // f) * f
-    small = data[:hh, :ww].reshape(hh // f, f, ww // f, f, 3).mean(axis=(1, 3))
+    # one band of f rows at a time, widened to float64: no float64 copy of the whole map
+    small = np.stack([data[r : r + f, :ww].astype(np.float64).reshape(f, ww // f, f, 3)
+                      .mean(axis=(0, 2)) for r in range(0, hh, f)])
     return tone_map(small, exposure_for(small))
 
 

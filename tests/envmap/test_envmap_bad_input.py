@@ -43,17 +43,18 @@ def test_truncated_files(shared_data, tmp_path, name):
 
 def test_faces_of_unequal_size(tmp_path):
     d = _faces_dir(tmp_path, sizes={"py": (4, 4)})
-    _expect("sky_py.exr", r"face py is 4x4 but face px .* is 8x8", lambda: load_envmap(d))
+    _expect("sky_py.exr", r"face py is 4x4 but face px .* is 8x8",
+            lambda: load_envmap(d, layout="cube-faces"))
 
 
 def test_face_not_square(tmp_path):
     d = _faces_dir(tmp_path, sizes={"nz": (8, 6)})
-    _expect("sky_nz.exr", "not square", lambda: load_envmap(d))
+    _expect("sky_nz.exr", "not square", lambda: load_envmap(d, layout="cube-faces"))
 
 
 def test_wrong_face_count(tmp_path):
     d = _faces_dir(tmp_path, names=FACE_NAMES[:5])
-    _expect(str(d), "no complete set of six", lambda: load_envmap(d))
+    _expect(str(d), "no complete set of six", lambda: load_envmap(d, layout="cube-faces"))
     _expect("sky_{face}.exr", r"missing .*sky_nz\.exr",
             lambda: load_envmap(d / "sky_{face}.exr"))
 
@@ -88,7 +89,8 @@ def test_nonfinite_texels(tmp_path):
     d = _faces_dir(tmp_path / "faces")
     write_openexr(d / "sky_ny.exr", np.where(np.arange(8)[:, None, None] == 3, np.nan,
                                              np.ones((8, 8, 3))).astype(np.float32))
-    _expect("sky_ny.exr", r"NaN or infinite, at \(row 3, col 0\)", lambda: load_envmap(d))
+    _expect("sky_ny.exr", r"NaN or infinite, at \(row 3, col 0\)",
+            lambda: load_envmap(d, layout="cube-faces"))
 
 
 def test_negative_texels(tmp_path):

@@ -247,7 +247,10 @@ def test_footprint_court_directory_and_glTF_names(shared_data, tmp_path):
     for face, word in gltf.items():
         target = shared_data / f"footprint_court_{face}.hdr"
         (tmp_path / f"specular_{word}_0.hdr").symlink_to(target)
-    np.testing.assert_array_equal(load_envmap(tmp_path).faces, by_pattern.faces)
+    with pytest.raises(ShrefInputError, match="a folder of maps is a library"):
+        load_envmap(tmp_path)  # a folder is a library even when it holds only six faces
+    np.testing.assert_array_equal(load_envmap(tmp_path, layout="cube-faces").faces,
+                                  by_pattern.faces)
     # solid-angle mean over all six faces, MANIFEST table: 0.2702, 0.2409, 0.3125
     mean = project(by_pattern, 0).coefficients[0] / np.sqrt(4 * np.pi)
     np.testing.assert_allclose(mean, [0.2702, 0.2409, 0.3125], atol=5e-5)  # 4 printed digits

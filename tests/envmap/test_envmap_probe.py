@@ -45,9 +45,9 @@ def test_default_frame_puts_the_probe_centre_at_plus_z(tmp_path):
     n = 32
     px = np.zeros((n, n, 3), np.float32)
     px[n // 2 - 1:n // 2 + 1, n // 2 - 1:n // 2 + 1] = 1.0  # a bright spot at the centre
-    path = tmp_path / "spot.exr"
+    path = tmp_path / "spot_probe.exr"
     write_openexr(path, px)
-    env = load_envmap(path)  # 1:1 -> probe
+    env = load_envmap(path)  # 1:1 and named a probe -> probe
     assert isinstance(env, LatLongEnvMap) and env.options["resampled_from"] == "probe"
     # the centre node samples only the 2x2 spot texels (1.0) and the back only zeros;
     # float32 storage: 1e-6

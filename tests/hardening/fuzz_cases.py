@@ -127,6 +127,17 @@ def _read_any_layout(path: Path):
     return c
 
 
+def _read_probe(path: Path):
+    """``layout="probe"`` (a square file is a probe only when told so), then order 2."""
+    from shref.envmap import load_envmap
+    from shref.sh.projection import project
+
+    c = project(load_envmap(path, layout="probe"), 2, backend="numpy").coefficients
+    if not np.all(np.isfinite(c)):
+        raise AssertionError(f"accepted map projects to non-finite coefficients {c[0]}")
+    return c
+
+
 def _radiance_expect(values: np.ndarray) -> np.ndarray | None:
     return values if np.isfinite(values).all() and (values >= 0).all() else None
 
@@ -266,7 +277,11 @@ register(ReaderCase("exr-cube-stacked", ".exr", _write_exr, _read_any_layout,
                     header_mutations=_exr_headers, shape=lambda n: (6 * n, n)))
 register(ReaderCase("hdr-cross-horizontal", ".hdr", _write_bitmap, _read_any_layout,
                     header_mutations=_radiance_headers, shape=lambda n: (3 * n, 4 * n)))
-register(ReaderCase("pfm-probe", ".pfm", _write_pfm, _read_any_layout,
+register(ReaderCase("pfm-probe", ".pfm", _write_pfm, _read_probe,
+                    header_mutations=_pfm_headers, shape=lambda n: (2 * n, 2 * n)))
+# a square file with the layout left to auto: one cube face or a probe, nothing says which
+# (issue 21): refused, whatever its texels
+register(ReaderCase("pfm-square-auto", ".pfm", _write_pfm, _read_any_layout,
                     header_mutations=_pfm_headers, shape=lambda n: (2 * n, 2 * n)))
 register(ReaderCase("hdr-latlong", ".hdr", _write_bitmap, _read_latlong,
                     header_mutations=_radiance_headers))
