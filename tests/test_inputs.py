@@ -316,3 +316,65 @@ def test_a_square_image_needs_layout_probe(tmp_path, capsys):
     named.write_bytes(face.read_bytes())
     assert _project(named, tmp_path / "n.json") == 0  # named a probe
     np.testing.assert_array_equal(_c00(tmp_path / "n.json"), _c00(tmp_path / "c.json"))
+
+
+def _obj(path, text):
+    path.write_text(text)
+    return path
+
+
+_OBJ_V = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\n"
+
+
+@pytest.mark.parametrize("body, text", [
+    (_OBJ_V + "f 1 2 4\n", "v indices must be 1 .. 3"),  # Mitsuba: its words, the scene named
+    (_OBJ_V + "f 1 2 0\n", "v indices must be 1 .. 3"),
+    (_OBJ_V + "f -1 -2 -3\n", "relative (negative)"),  # Mitsuba read it as 2^32 - 1
+    ("v -1 -1 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "1 of 3 OBJ vertex positions are NaN"),
+    (_OBJ_V + "f 1/1 2/1 3/1\n", "vt indices but the file has no vt"),
+    (_OBJ_V + "vn 0 0 1\nf 1//1 2//1 3//2\n", "vn indices must be 1 .. 1"),
+    (_OBJ_V + "f 1 2\n", "a face needs at least 3 vertices"),
+    ("root:x:0:0:root:/root:/bin/bash\n", "OBJ mesh has no faces"),  # Mitsuba: "normals"
+    ("v secret:x:0 0 0\n" + _OBJ_V + "f 1 2 3\n", "line 1 of the OBJ mesh is not a valid v"),
+    (_OBJ_V + "f secret 2 3\n", "line 4 of the OBJ mesh is not a valid f"),
+])
+def test_bad_obj_meshes_refused_naming_the_mesh(tmp_path, capsys, body, text):
+    mesh = _obj(tmp_path / "m.obj", body)
+    scene = tmp_path / "s.xml"
+    scene.write_text(f'<scene version="3.0.0">{_SENSOR}<shape type="obj">'
+                     '<string name="filename" value="m.obj"/></shape></scene>')
+    assert main(["render", str(scene), "--envmap", "builtin:constant", *RENDER, "--no-cache",
+                 "-o", str(tmp_path / "r")]) == 2
+    line = _error(capsys)
+    assert str(mesh) in line and text in line
+    rest = line.replace(str(mesh), "").replace(str(scene), "")
+    assert "secret" not in rest and "root" not in rest  # never the file's contents
+    assert not (tmp_path / "r").exists()
+
+
+def test_good_obj_mesh_renders(tmp_path):
+    """Comments, groups, polygons and v/vt/vn corners are read; the check passes them."""
+    _obj(tmp_path / "m.obj", "# a quad\no quad\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n"
+         "vt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1 4/1/1\n")
+    scene = tmp_path / "s.xml"
+    scene.write_text(f'<scene version="3.0.0">{_SENSOR}<shape type="obj">'
+                     '<string name="filename" value="m.obj"/></shape></scene>')
+    assert main(["render", str(scene), "--envmap", "builtin:constant", *RENDER, "--no-cache",
+                 "-o", str(tmp_path / "r")]) == 0
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="no /dev/zero")
+def test_scene_mesh_at_dev_zero_refused_not_hashed(tmp_path, capsys):
+    """/dev/zero (read, never written) as a $param default mesh: refused before the cache key
+    or the sweep's resume key would hash it (the issue: 1 TB read in 700 s)."""
+    scene = _scene(tmp_path / "s.xml", "/dev/zero", param=True)
+    for argv in (["render", str(scene), "--envmap", "builtin:constant", *RENDER,
+                  "-o", str(tmp_path / "r")],
+                 ["recommend", str(scene), "--envmap", "builtin:constant", *RENDER]):
+        assert main(argv) == 2
+        assert "/dev/zero, which is not a regular file" in _error(capsys)
+    from shref.errors import ShrefInputError
+    from shref.sweep.task import scene_content_hash
+
+    with pytest.raises(ShrefInputError, match="not a regular file"):
+        scene_content_hash(str(scene))

@@ -6,11 +6,21 @@ garbage. :func:`check_mesh_file` reads a PLY file with ``plyfile`` (pure Python)
 refuses, naming the file: a file that does not parse, a face element without vertex
 indices, faces with an index outside ``0 .. vertices - 1``, and vertex positions that are
 not finite (NaN or infinite positions poison ray tracing and every per-vertex bake).
-Other mesh formats (OBJ, Mitsuba serialized) are left to Mitsuba.
+
+OBJ files are read the same way (a streaming pure-Python pass over the ``v``, ``vt``,
+``vn`` and ``f`` statements): Mitsuba's OBJ loader refuses bad indices itself, but in its
+own words, naming the scene rather than the mesh, and it reads a relative (negative)
+index, which the OBJ format allows, as index 2^32 - 1; a file without faces ends in an
+unrelated "Storing new normals" error. shref refuses, naming the mesh file: a statement
+that does not parse (the line number, never its text), an index of 0, a negative index,
+an index beyond the vertices (texture coordinates, normals) the file holds, a face of
+fewer than three vertices, positions that are not finite, and a file with no faces.
+Mitsuba serialized meshes are left to Mitsuba (it checks their format itself).
 """
 
 from __future__ import annotations
 
+import math
 from os import PathLike
 from pathlib import Path
 
@@ -18,7 +28,7 @@ import numpy as np
 
 from ..errors import ShrefInputError
 
-__all__ = ["check_mesh_file"]
+__all__ = ["check_mesh_file", "check_obj_file"]
 
 
 def _faces(face) -> np.ndarray:
@@ -32,10 +42,77 @@ def _faces(face) -> np.ndarray:
     raise ShrefInputError("PLY face element has no vertex_indices property", None)
 
 
+def _obj_number(token: bytes) -> float:
+    return float(token)  # ValueError for text: reported by line number
+
+
+def check_obj_file(path: Path) -> None:
+    """Refuse an OBJ mesh with bad statements, indices or positions (module docstring)."""
+    counts = {b"v": 0, b"vt": 0, b"vn": 0}
+    used = [[0, 0], [0, 0], [0, 0]]  # (min, max) index per slot: v, vt, vn
+    kinds = (b"v", b"vt", b"vn")
+    faces = bad_positions = 0
+    with open(path, "rb") as fh:
+        for number, raw in enumerate(fh, 1):
+            words = raw.split(b"#", 1)[0].split()
+            if not words or words[0] not in (b"v", b"vt", b"vn", b"f"):
+                continue  # o, g, s, usemtl, mtllib, l, p, ... (Mitsuba ignores them)
+            head, rest = words[0], words[1:]
+            if head == b"f" and len(rest) < 3:
+                raise ShrefInputError(f"line {number} of the OBJ mesh: a face needs at least "
+                                      f"3 vertices, it has {len(rest)}", path)
+            try:
+                if head == b"f":
+                    for corner in rest:
+                        for slot, part in enumerate(corner.split(b"/")[:3]):
+                            if part:
+                                k = int(part)
+                                lo, hi = used[slot]
+                                used[slot] = [min(lo, k) if lo else k, max(hi, k)]
+                    faces += 1
+                else:
+                    values = [_obj_number(t) for t in rest[:3]]
+                    if head == b"v" and len(values) < 3:
+                        raise ValueError
+                    if head == b"v" and not all(math.isfinite(x) for x in values):
+                        bad_positions += 1
+                    counts[head] += 1
+            except ValueError:
+                raise ShrefInputError(  # the line itself is not quoted (file content)
+                    f"line {number} of the OBJ mesh is not a valid "
+                    f"{head.decode()!s} statement", path) from None
+    if bad_positions:
+        raise ShrefInputError(f"{bad_positions} of {counts[b'v']} OBJ vertex positions are "
+                              "NaN or infinite", path)
+    if not faces:
+        raise ShrefInputError("OBJ mesh has no faces (f statements)", path)
+    for (lo, hi), kind in zip(used, kinds, strict=True):
+        n = counts[kind]
+        if lo == 0 and hi == 0:
+            continue  # not used
+        if lo < 0:
+            raise ShrefInputError(f"OBJ face {kind.decode()} index {lo} is relative "
+                                  "(negative): Mitsuba's OBJ loader reads only absolute "
+                                  f"indices 1 .. {n}", path)
+        if n == 0:
+            raise ShrefInputError(f"OBJ faces use {kind.decode()} indices but the file has no "
+                                  f"{kind.decode()} statements", path)
+        if lo < 1 or hi > n:
+            raise ShrefInputError(f"OBJ face {kind.decode()} indices must be 1 .. {n} (the "
+                                  f"file has {n} {kind.decode()} statements); found "
+                                  f"{lo} .. {hi}", path)
+
+
 def check_mesh_file(path: str | PathLike) -> None:
-    """Refuse a PLY mesh Mitsuba would crash on or render as garbage (module docstring)."""
+    """Refuse a PLY or OBJ mesh Mitsuba would crash on, misread or render as garbage
+    (module docstring)."""
     path = Path(path)
-    if path.suffix.lower() != ".ply" or not path.is_file():
+    if not path.is_file():
+        return
+    if path.suffix.lower() == ".obj":
+        check_obj_file(path)
+        return
+    if path.suffix.lower() != ".ply":
         return
     from plyfile import PlyData
 
