@@ -20,6 +20,8 @@ render pixels          ``SHREF_MAX_RENDER_PIXELS``   2**26 (e.g. 8192 x 8192)
 render samples/pixel   ``SHREF_MAX_SPP``             2**16
 JSON input bytes       ``SHREF_MAX_JSON_BYTES``      64 MiB (an order-128 coefficients file is
                                                      about 1 MB)
+estimated peak memory  ``SHREF_MAX_MEMORY``          8 GiB, in bytes (every command estimates
+                                                     its peak before any work: :mod:`shref._cost`)
 =====================  ============================  ===========================================
 
 Values are positive integers; ``2**28``-style powers and ``_`` separators are accepted.
@@ -54,6 +56,8 @@ LIMITS: Registry[tuple[str, int, str]] = Registry("limit", {
     "render_values": ("SHREF_MAX_RENDER_VALUES", 2**28,
                       "render film values (pixels x channels, incl. (L+1)^2 SH basis moments)"),
     "json_bytes": ("SHREF_MAX_JSON_BYTES", 64 * 2**20, "bytes of JSON input"),
+    "memory_bytes": ("SHREF_MAX_MEMORY", 8 * 2**30,
+                     "bytes of a command's estimated peak memory (shref._cost, before any work)"),
 })
 
 _POWER = re.compile(r"^\s*(\d+)\s*\*\*\s*(\d+)\s*$")

@@ -5,7 +5,7 @@ may also import itself and whatever those may, transitively)::
 
     base         errors, _version, _atomic, _backend
     page         (one page writer: HTML, Markdown, PNG)  <- base
-    inputs       registry, limits, io, outputs, _parse         <- base
+    inputs       registry, limits, _cost, io, outputs, _parse  <- base
     envmap                                              <- inputs
     sh                                                  <- envmap
     models                                              <- sh
@@ -47,7 +47,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "shref"
 LAYERS = {
     "base": ["errors", "_version", "_atomic", "_backend"],
     "page": ["page"],
-    "inputs": ["registry", "limits", "io", "outputs", "_parse"],
+    "inputs": ["registry", "limits", "_cost", "io", "outputs", "_parse"],
     "envmap": ["envmap"],
     "sh": ["sh"],
     "models": ["models"],

@@ -4,7 +4,9 @@ Exit codes: 0 success, 1 a check failed (gates, recommendations), 2 bad input or
 3 no usable compute backend. Each subcommand lives in its own module with
 ``add_parser(subparsers)`` and ``run(args) -> int`` and calls the Python API. Options
 several commands take are defined once, in :mod:`shref.cli.common`, and checked there
-before any command runs.
+before any command runs; then every command's peak memory (and a long run's time) is
+estimated from its arguments and map headers (:mod:`shref.cli._budget`), refused above
+``SHREF_MAX_MEMORY``.
 """
 
 from __future__ import annotations
@@ -64,12 +66,14 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``shref`` console script; returns the exit code."""
     from .._backend import BackendError, select_variant
     from ..errors import ShrefInputError
+    from ._budget import check_budget
     from .common import check_flags
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         check_flags(args)  # the shared options' values, before any work
+        check_budget(args)  # estimated memory (refused above the limit) and long-run time
         select_variant(args.variant)
         return int(args.handler(args) or 0)
     except ShrefInputError as exc:
