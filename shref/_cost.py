@@ -114,8 +114,10 @@ class Estimate:
     terms: dict[str, int]
 
     def largest(self) -> tuple[str, int]:
-        """(description, bytes) of the largest memory term."""
-        return max(self.terms.items(), key=lambda kv: kv[1])
+        """(description, bytes) of the largest memory term that comes from the request
+        (the command's own floor only when there is no other)."""
+        asked = list(self.terms.items())[1:] or list(self.terms.items())
+        return max(asked, key=lambda kv: kv[1])
 
 
 def _channels(w: Workload) -> int:

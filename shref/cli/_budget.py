@@ -179,7 +179,14 @@ BUILDERS: dict[str, Callable[[argparse.Namespace], Workload | None]] = {
 def check_budget(args: argparse.Namespace) -> None:
     """Estimate the command's peak memory (refused above ``SHREF_MAX_MEMORY``: exit 2) and
     announce a long run on stderr, before any work (:func:`shref._cost.check`)."""
+    from ..errors import ShrefInputError
+
     build = BUILDERS.get(getattr(args, "command", None) or "")
-    workload = None if build is None else build(args)
+    try:
+        workload = None if build is None else build(args)
+    except ShrefInputError:
+        # a bad input (a gate file, a map header, a folder) is the command's to report, in
+        # its own order (output targets first): it fails before any work there too
+        workload = None
     if workload is not None:
         check(workload)

@@ -1,0 +1,171 @@
+"""Every command estimates its memory (and a long run its time) before any work (issue 21).
+
+Through the CLI: ``SHREF_MAX_MEMORY`` below a command's estimate refuses it with exit 2 and
+one line (the largest term, the estimate, the limit, the variable) before anything is read
+or written; long runs print one estimate line on stderr; and the estimate of a small
+render is within the stated factor of the peak RSS a fresh process really reaches.
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import shref  # noqa: F401  (sets up libLLVM before drjit loads)
+from shref._cost import LONG_ORDER, Workload, estimate, is_long
+from shref.cli import build_parser, main
+from shref.cli._budget import BUILDERS
+from shref.cli.common import check_flags
+from shref.envmap.imageio import write_exr
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _error(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("shref: error: "), err
+    return err[0]
+
+
+def _map(tmp_path, w=64, h=32, name="sky.exr"):
+    return write_exr(tmp_path / name, np.full((h, w, 3), 0.5, np.float32))
+
+
+def _commands(tmp_path) -> dict[str, list[str]]:
+    """One cheap valid invocation per command (each would succeed under the default limit)."""
+    sky = str(_map(tmp_path))
+    coeffs = tmp_path / "c.json"
+    assert main(["project", sky, "--order", "1", "-o", str(coeffs)]) == 0
+    gate = tmp_path / "g.toml"
+    gate.write_text(f'[[check]]\nname = "a"\nscene = "sphere"\nenvmap = "{sky}"\norder = 1\n'
+                    'metric = "rel_rmse"\nthreshold = 0.5\nspp = 1\nresolution = "8x8"\n')
+    small = ["--spp", "1", "--resolution", "8x8", "--orders", "0", "--no-progress"]
+    out = str(tmp_path / "out")
+    return {
+        "project": ["project", sky, "--order", "2", "-o", str(tmp_path / "p.json")],
+        "fit": ["fit", sky, "--model", "zh3", "-o", str(tmp_path / "f.json")],
+        "diagnose": ["diagnose", str(coeffs), "--envmap", sky],
+        "export": ["export", str(coeffs), "--format", "glsl"],
+        "import": ["import", str(coeffs), "--convention", "shref", "-o",
+                   str(tmp_path / "i.json")],
+        "render": ["render", "sphere", "--envmap", sky, *small, "-o", out],
+        "transfer": ["transfer", "sphere", "--order", "1", "--samples", "4", "-o", out],
+        "report": ["report", "sphere", "--envmap", sky, *small, "-o", out],
+        "recommend": ["recommend", "--envmap", sky, *small],
+        "gate": ["gate", str(gate)],
+        "sweep": ["sweep", sky, *small, "-o", out],
+        "bench": ["bench", "--quick", "-o", out],
+    }
+
+
+def test_every_command_has_a_builder():
+    from shref.cli import COMMANDS
+
+    assert set(BUILDERS) == set(COMMANDS)
+
+
+@pytest.mark.parametrize("command", ["project", "fit", "diagnose", "export", "import",
+                                     "render", "transfer", "report", "recommend", "gate",
+                                     "sweep", "bench"])
+def test_every_command_refuses_above_the_memory_limit_before_any_work(
+        tmp_path, monkeypatch, capsys, command):
+    argv = _commands(tmp_path)[command]
+    capsys.readouterr()
+    before = sorted(p.name for p in tmp_path.iterdir())
+    monkeypatch.setenv("SHREF_MAX_MEMORY", "2**20")  # 1 MiB: below every command's floor
+    assert main(argv) == 2
+    line = _error(capsys)
+    assert f"{command} would need an estimated" in line
+    assert "more than shref's limit of 1 MiB" in line and "SHREF_MAX_MEMORY" in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
+
+
+def test_the_refusal_names_the_map_and_its_size(tmp_path, monkeypatch, capsys):
+    """A map too big for the limit: the message names the file and its texels; one MiB
+    more than the estimate lets it run."""
+    sky = _map(tmp_path, 1024, 512)
+    argv = ["render", "sphere", "--envmap", str(sky), "--spp", "1", "--resolution", "8x8",
+            "--orders", "0", "--no-cache", "--no-progress", "-o", str(tmp_path / "r")]
+    args = build_parser().parse_args(argv)
+    check_flags(args)
+    need = estimate(BUILDERS["render"](args)).bytes
+    monkeypatch.setenv("SHREF_MAX_MEMORY", str(need - 1))
+    assert main(argv) == 2
+    line = _error(capsys)
+    assert line.startswith(f"shref: error: {sky}: render would need an estimated")
+    assert "the map, rendered by Mitsuba (524,288 texels)" in line
+    assert not (tmp_path / "r").exists()
+    monkeypatch.setenv("SHREF_MAX_MEMORY", str(need))
+    assert main(argv) == 0
+
+
+def test_the_default_limit_refuses_the_issues_report_at_the_texel_cap():
+    """The issue's case: a 16384 x 8192 map in a 16x16, 1-spp report (12 GB measured) and a
+    map at the texel cap (2^28) are refused by the default 8 GiB; a 4096 x 2048 one is not."""
+    def report(texels, rows):
+        return estimate(Workload("report", map_texels=texels, rendered_texels=texels,
+                                 rendered_rows=rows, project_order=8, render_pixels=256,
+                                 spp=1, renders=2, basis_order=8))
+
+    assert report(16384 * 8192, 8192).bytes > 8 * 2**30
+    assert report(2**28, 16384).bytes > 8 * 2**30
+    assert report(4096 * 2048, 2048).bytes < 2**30
+
+
+def _workload(argv: str):
+    args = build_parser().parse_args(shlex.split(argv))
+    check_flags(args)
+    return BUILDERS[args.command](args)
+
+
+@pytest.mark.parametrize("argv", [
+    "recommend --envmap builtin:constant --orders 0-60",  # the issue's --max-order 60
+    "report --orders 0-128",
+    "project builtin:constant --order 2 --method montecarlo --samples 2147483648 -o x.json",
+    f"render sphere --envmap builtin:constant --orders 0-{LONG_ORDER + 1} -o x",
+])
+def test_the_issues_long_runs_are_long(argv):
+    w = _workload(argv)
+    assert is_long(w, estimate(w))
+
+
+def test_default_runs_are_not_announced():
+    for argv in ("report", "project builtin:sunsky --order 8 -o x.json",
+                 "recommend --envmap builtin:constant"):
+        w = _workload(argv)
+        assert not is_long(w, estimate(w)), argv
+
+
+def test_a_long_run_prints_its_estimate_first(tmp_path, capsys):
+    """Order 17 of a closed-form map is quick but above the announced order: one stderr
+    line with the time and memory, then the run."""
+    assert main(["project", "builtin:constant", "--order", str(LONG_ORDER + 1), "-o",
+                 str(tmp_path / "c.json")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("shref: project: estimated "), err
+    assert "of memory" in err[0] and "factor of 3" in err[0]
+
+
+def test_memory_estimate_within_its_factor_of_a_measured_peak(tmp_path):
+    """A fresh ``shref render`` of a 2048 x 1024 map (the map's term dominates): its peak
+    RSS (wait4) within a factor 1.5 of the estimate either way (docs/hardening.md: the
+    measured cases are within 0.85-1.25)."""
+    sky = _map(tmp_path, 2048, 1024)
+    argv = ["render", "sphere", "--envmap", str(sky), "--spp", "1", "--resolution", "8x8",
+            "--orders", "0-2", "--no-cache", "--no-progress", "-o", str(tmp_path / "r")]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "shref", *argv], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0, proc.stderr.read().decode()
+    peak = usage.ru_maxrss * 1024  # kilobytes on Linux
+    args = build_parser().parse_args(argv)
+    check_flags(args)
+    predicted = estimate(BUILDERS["render"](args)).bytes
+    assert 1 / 1.5 <= predicted / peak <= 1.5, (predicted / 2**20, peak / 2**20)
