@@ -20,9 +20,11 @@ memory
     map while it is built); per (row x SH coefficient) of the quadrature's θ tables 105
     bytes; per film value (pixels x channels, 20 + (L+1)² channels with the basis moments)
     6 float32 copies; per basis channel 0.25 MiB of LLVM compilation of the integrator;
-    per SH coefficient of a Monte Carlo projection 4 MiB (its batches of samples).
+    per SH coefficient of a Monte Carlo projection 4 MiB (its batches of samples); per
+    (ray x coefficient) of ``shref transfer``'s batches of 2^21 rays 5 bytes.
 time
-    a fixed start (and 4-7 s per measurement for its fits, metrics, images and pages),
+    a fixed start (12 s more for a sweep's Dask cluster, 6 s for transfer's tracing of a
+    built-in mesh) and 4-7 s per measurement for its fits, metrics, images and pages,
     0.4 µs per decoded texel, the quadrature (1.6 µs per row x coefficient
     and 9 ns per texel x order), the integrator's compilation (45 µs x channels², which
     dominates beyond order 16: about 10 minutes at order 60), 0.3 µs + 3 ns x channels
@@ -57,10 +59,14 @@ _FILM_COPIES = 6          # float32 copies of the film (Mitsuba film, develop, n
 _FIXED_CHANNELS = 20      # R, G, B, A and the 16 fixed AOVs of the reference integrator
 _COMPILE_BYTES = _MIB // 4  # per basis channel: LLVM compilation of the integrator
 _MC_BYTES = 4 * _MIB      # per SH coefficient of a Monte Carlo projection (its batches)
+_RAY_BYTES = 5            # per (traced ray x SH coefficient) of a per-vertex batch
 
 _START_S = 2.5            # interpreter, imports, first kernels
 #: per measurement: fits, the normal pass, metrics (and a report's images and pages)
-_MEASURE_S = {"report": 7.0, "recommend": 4.0, "gate": 4.0, "sweep": 4.0}
+_MEASURE_S = {"report": 7.0, "recommend": 7.0, "gate": 7.0, "sweep": 4.0}
+#: fixed extra start: the sweep's Dask cluster; transfer's mesh load and vertex tracing of
+#: the built-in meshes (its time grows with a mesh's vertices, unknown before loading)
+_EXTRA_START_S = {"sweep": 12.0, "transfer": 6.0}
 _DECODE_S = 0.4e-6        # per decoded texel
 _TABLE_S = 1.6e-6         # per (row x coefficient)
 _FOURIER_S = 9e-9         # per (texel x order) of the row Fourier sums
@@ -85,7 +91,9 @@ class Workload:
     and ``rendered_rows``: the lat-long Mitsuba renders for it (a cube's or probe's
     resample); ``project_order``: the quadrature's order; ``render_pixels``, ``spp``
     (per render), ``renders`` (2: the reference's two seeds, 4 with the GI reference) and
-    ``basis_order`` (SH basis moments per pixel); ``mc_samples`` at ``mc_order``;
+    ``basis_order`` (SH basis moments per pixel; for ``transfer`` the order of the
+    per-vertex transfer vectors, summed over batches of ``ray_batch`` rays);
+    ``mc_samples`` at ``mc_order``;
     ``runs``: measurements one after another (maps x scenes; time only); ``map``: the
     largest map's name, for the message.
     """
@@ -102,6 +110,7 @@ class Workload:
     basis_order: int = -1
     mc_samples: int = 0
     mc_order: int = -1
+    ray_batch: int = 0
     runs: int = 1
 
 
@@ -130,7 +139,8 @@ def estimate(w: Workload) -> Estimate:
     # a file is named at the head of the message (the error's path); a built-in here
     name = f"the map {w.map}" if w.map and w.map.startswith("builtin:") else "the map"
     coefficients = (w.project_order + 1) ** 2
-    seconds = _START_S + _DECODE_S * w.map_texels + w.runs * _MEASURE_S.get(w.command, 0.0)
+    seconds = (_START_S + _EXTRA_START_S.get(w.command, 0.0) + _DECODE_S * w.map_texels
+               + w.runs * _MEASURE_S.get(w.command, 0.0))
     if w.renders and w.rendered_texels:
         terms[f"{name}, rendered by Mitsuba ({w.rendered_texels:,} texels)"] = \
             _RENDER_BYTES * w.rendered_texels
@@ -152,6 +162,9 @@ def estimate(w: Workload) -> Estimate:
             _FILM_COPIES * 4 * w.render_pixels * channels
         seconds += w.runs * w.renders * w.render_pixels * w.spp * (
             _SAMPLE_S + _CHANNEL_S * channels)
+    if w.ray_batch and basis:
+        terms[f"the per-vertex ray batches ({w.ray_batch:,} rays x {basis:,} coefficients)"] = \
+            _RAY_BYTES * w.ray_batch * basis
     if w.mc_samples:
         mc = max(1, (w.mc_order + 1) ** 2)
         terms[f"the Monte Carlo batches ({mc:,} coefficients)"] = _MC_BYTES * mc

@@ -130,8 +130,16 @@ def _sweep(args: argparse.Namespace) -> Workload | None:
 
 
 def _transfer(args: argparse.Namespace) -> Workload:
+    """Per-vertex transfer: batches of rays, each summing (L+1)² coefficients (its time
+    depends on the mesh's vertex count, known only once the scene is loaded: not
+    estimated)."""
+    import inspect
+
+    from ..occlusion.vertex import vertex_occlusion
+
     order = args.order if isinstance(args.order, int) else -1
-    return Workload("transfer", basis_order=order)
+    batch = inspect.signature(vertex_occlusion).parameters["batch"].default
+    return Workload("transfer", basis_order=order, ray_batch=batch)
 
 
 def _gate(args: argparse.Namespace) -> Workload | None:

@@ -6,7 +6,7 @@ texels decoded and the lat-long grid Mitsuba renders for the map, by the same la
 rules as :func:`shref.envmap.load.load_envmap` (aspect ratio for ``auto``): a lat-long
 file renders its own nodes (``rows="centres"``: 2H + 1 rows), a cube of face N a
 4N x (2N + 1) resample, a probe of N x N a 2N x (N + 1) one, a built-in map its
-``width`` (default :data:`BUILTIN_WIDTH`) x (width/2 + 1).
+``width`` (its own default, else :data:`BUILTIN_WIDTH`) x (width/2 + 1).
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from .read_cube import FACE_NAMINGS
 
 __all__ = ["MapSize", "map_size", "BUILTIN_WIDTH"]
 
-#: lat-long width of the largest default built-in map (constant, polynomial: 2048 x 1025)
+#: lat-long width of the built-in maps without a ``width`` parameter (constant, polynomial:
+#: 2048 x 1025)
 BUILTIN_WIDTH = 2048
 
 
@@ -86,6 +87,21 @@ def _file_size(path: Path, layout: str, rows: str | None) -> MapSize | None:
     return MapSize(decoded, width, height)
 
 
+def _builtin_width(name: str) -> int:
+    """A built-in map's default lat-long width: its ``width`` parameter's default, else
+    :data:`BUILTIN_WIDTH` (the analytic ``constant`` and ``polynomial``)."""
+    import inspect
+
+    from .builtin import BUILTIN_MAPS
+
+    try:
+        param = inspect.signature(BUILTIN_MAPS[name]).parameters.get("width")
+    except Exception:  # noqa: BLE001  (an unknown name: the loader reports it)
+        return BUILTIN_WIDTH
+    default = None if param is None else param.default
+    return default if isinstance(default, int) else BUILTIN_WIDTH
+
+
 def map_size(spec: str, *, layout: str = "auto", rows: str | None = None) -> MapSize | None:
     """The :class:`MapSize` of a map spec (file, ``{face}`` pattern, cube folder, built-in),
     from headers only; None when it cannot be told without loading (the loader then reports
@@ -94,8 +110,8 @@ def map_size(spec: str, *, layout: str = "auto", rows: str | None = None) -> Map
 
     text = str(spec)
     if text.startswith(BUILTIN_PREFIX):
-        width = BUILTIN_WIDTH
-        _, _, query = text.partition("?")
+        name, _, query = text[len(BUILTIN_PREFIX):].partition("?")
+        width = _builtin_width(name.strip())
         for item in query.split("&"):
             key, _, value = item.partition("=")
             if key.strip() == "width":
