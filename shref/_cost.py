@@ -25,7 +25,7 @@ memory
 time
     a fixed start (12 s more for a sweep's Dask cluster, 6 s for transfer's tracing of a
     built-in mesh) and 4-7 s per measurement for its fits, metrics, images and pages,
-    0.4 µs per decoded texel, the quadrature (1.6 µs per row x coefficient
+    0.2 µs per decoded texel, the quadrature (1.6 µs per row x coefficient
     and 9 ns per texel x order), the integrator's compilation (45 µs x channels², which
     dominates beyond order 16: about 10 minutes at order 60), 0.3 µs + 3 ns x channels
     per camera sample, and 2 µs x (L+1)²/9 per Monte Carlo sample.
@@ -67,7 +67,7 @@ _MEASURE_S = {"report": 7.0, "recommend": 7.0, "gate": 7.0, "sweep": 4.0}
 #: fixed extra start: the sweep's Dask cluster; transfer's mesh load and vertex tracing of
 #: the built-in meshes (its time grows with a mesh's vertices, unknown before loading)
 _EXTRA_START_S = {"sweep": 12.0, "transfer": 6.0}
-_DECODE_S = 0.4e-6        # per decoded texel
+_DECODE_S = 0.2e-6        # per decoded texel
 _TABLE_S = 1.6e-6         # per (row x coefficient)
 _FOURIER_S = 9e-9         # per (texel x order) of the row Fourier sums
 _COMPILE_S = 4.5e-5       # x channels^2: LLVM compilation of the integrator
