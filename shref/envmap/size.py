@@ -128,7 +128,8 @@ def map_size(spec: str, *, layout: str = "auto", rows: str | None = None) -> Map
         return None
     path = Path(text)
     if path.is_dir():
-        faces = sorted(f for f in path.iterdir() if f.suffix.lower() in IMAGE_SUFFIXES)
+        faces = sorted(f for f in path.iterdir()  # regular files only: a FIFO would block
+                       if f.suffix.lower() in IMAGE_SUFFIXES and f.is_file())
         return _file_size(faces[0], "cube-faces", None) if faces else None
     if not path.is_file():
         return None
