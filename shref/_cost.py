@@ -13,7 +13,8 @@ The model is a sum of terms, each measured on the shared 2-core machine (peak RS
 measurements and how far the model is from each):
 
 memory
-    a command's fixed floor (interpreter, Mitsuba, Dr.Jit; the report's plotting), plus
+    a command's fixed floor (interpreter, Mitsuba, Dr.Jit; the report's plotting; 150 MiB
+    per worker process of a local sweep, each holding one measurement at a time), plus
     per texel of the map: 24 bytes when it is only decoded and projected, 91 bytes when it
     is rendered (shref's float32 copy, the bitmap handed to Mitsuba and Mitsuba's
     ``envmap`` emitter, which holds an RGBA copy, a luminance warp and its CDFs: 3-5x the
@@ -23,7 +24,7 @@ memory
     per SH coefficient of a Monte Carlo projection 4 MiB (its batches of samples); per
     (ray x coefficient) of ``shref transfer``'s batches of 2^21 rays 5 bytes.
 time
-    a fixed start (12 s more for a sweep's Dask cluster, 6 s for transfer's tracing of a
+    a fixed start (20 s more for a sweep's Dask cluster, 6 s for transfer's tracing of a
     built-in mesh) and 4-7 s per measurement for its fits, metrics, images and pages,
     0.2 µs per decoded texel, the quadrature (1.6 µs per row x coefficient
     and 9 ns per texel x order), the integrator's compilation (45 µs x channels², which
@@ -51,7 +52,10 @@ _MIB = 2**20
 #: (measured: project 100-113, render 110-160, report 230-270 with plotting)
 FLOOR_MIB = {"project": 100, "fit": 110, "export": 100, "import": 100, "diagnose": 110,
              "render": 110, "transfer": 130, "report": 180, "recommend": 180, "gate": 180,
-             "sweep": 200, "bench": 200}
+             "sweep": 250, "bench": 200}
+#: per worker process of a local Dask cluster (Python, Dask, Mitsuba, Dr.Jit): the summed
+#: RSS of a sweep's process tree, 563 MiB with 1 worker and 813 MiB with 2
+_WORKER_MIB = 150
 _DECODE_BYTES = 24        # per decoded texel (float32 RGB twice: decode, checks)
 _RENDER_BYTES = 91        # per rendered lat-long texel (shref + bitmap + Mitsuba envmap)
 _TABLE_BYTES = 105        # per (row x SH coefficient) of the quadrature's theta tables
@@ -64,9 +68,11 @@ _RAY_BYTES = 5            # per (traced ray x SH coefficient) of a per-vertex ba
 _START_S = 2.5            # interpreter, imports, first kernels
 #: per measurement: fits, the normal pass, metrics (and a report's images and pages)
 _MEASURE_S = {"report": 7.0, "recommend": 7.0, "gate": 7.0, "sweep": 4.0}
-#: fixed extra start: the sweep's Dask cluster; transfer's mesh load and vertex tracing of
-#: the built-in meshes (its time grows with a mesh's vertices, unknown before loading)
-_EXTRA_START_S = {"sweep": 12.0, "transfer": 6.0}
+#: fixed extra start: the sweep's Dask cluster (its time is not divided by the workers:
+#: on 2 shared cores 2 workers measured 40 s against 33 s for 1 on 2 maps); transfer's
+#: mesh load and tracing of the built-in meshes (its time grows with a mesh's vertices,
+#: unknown before loading)
+_EXTRA_START_S = {"sweep": 20.0, "transfer": 6.0}
 _DECODE_S = 0.2e-6        # per decoded texel
 _TABLE_S = 1.6e-6         # per (row x coefficient)
 _FOURIER_S = 9e-9         # per (texel x order) of the row Fourier sums
@@ -94,8 +100,10 @@ class Workload:
     ``basis_order`` (SH basis moments per pixel; for ``transfer`` the order of the
     per-vertex transfer vectors, summed over batches of ``ray_batch`` rays);
     ``mc_samples`` at ``mc_order``;
-    ``runs``: measurements one after another (maps x scenes; time only); ``map``: the
-    largest map's name, for the message.
+    ``runs``: measurements (maps x scenes), ``parallel`` of them at a time on this machine
+    (a local sweep's workers: each holds one run's memory),
+    ``worker_processes`` the local cluster's worker processes (each its own floor);
+    ``map``: the largest map's name, for the message.
     """
 
     command: str
@@ -112,6 +120,8 @@ class Workload:
     mc_order: int = -1
     ray_batch: int = 0
     runs: int = 1
+    parallel: int = 1
+    worker_processes: int = 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,7 +145,7 @@ def _channels(w: Workload) -> int:
 
 def estimate(w: Workload) -> Estimate:
     """The estimated peak resident memory and wall time of ``w`` (module docstring)."""
-    terms: dict[str, int] = {f"shref {w.command} itself": FLOOR_MIB.get(w.command, 200) * _MIB}
+    terms: dict[str, int] = {f"shref {w.command} itself": FLOOR_MIB.get(w.command, 250) * _MIB}
     # a file is named at the head of the message (the error's path); a built-in here
     name = f"the map {w.map}" if w.map and w.map.startswith("builtin:") else "the map"
     coefficients = (w.project_order + 1) ** 2
@@ -170,6 +180,14 @@ def estimate(w: Workload) -> Estimate:
         terms[f"the Monte Carlo batches ({mc:,} coefficients)"] = _MC_BYTES * mc
         seconds += _MC_S * w.mc_samples * max(1, (w.mc_order + 1) ** 2) / 9
     seconds += (w.runs - 1) * (_DECODE_S * w.map_texels)
+    if w.worker_processes:
+        terms[f"{w.worker_processes} worker processes"] = \
+            _WORKER_MIB * _MIB * w.worker_processes
+    if w.parallel > 1:  # every worker holds one run (time: not divided, see _EXTRA_START_S)
+        keys = [k for k in list(terms)[1:] if "worker processes" not in k]
+        terms.update({k: terms[k] * w.parallel for k in keys})
+        terms = {(f"{k}, in each of {w.parallel} workers" if k in keys else k): v
+                 for k, v in terms.items()}
     return Estimate(int(sum(terms.values())), float(seconds), terms)
 
 

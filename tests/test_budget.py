@@ -155,7 +155,7 @@ def test_a_long_run_prints_its_estimate_first(tmp_path, capsys):
 def test_memory_estimate_within_its_factor_of_a_measured_peak(tmp_path):
     """A fresh ``shref render`` of a 2048 x 1024 map (the map's term dominates): its peak
     RSS (wait4) within a factor 1.5 of the estimate either way (docs/hardening.md: the
-    measured cases are within 0.85-1.25)."""
+    measured cases are within 0.82-1.24)."""
     sky = _map(tmp_path, 2048, 1024)
     argv = ["render", "sphere", "--envmap", str(sky), "--spp", "1", "--resolution", "8x8",
             "--orders", "0-2", "--no-cache", "--no-progress", "-o", str(tmp_path / "r")]

@@ -13,6 +13,7 @@ scene's own film (``--resolution scene``) counts as :data:`SCENE_FILM_PIXELS`.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 from collections.abc import Callable, Iterable
 
@@ -124,9 +125,19 @@ def _recommend(args: argparse.Namespace) -> Workload:
 def _sweep(args: argparse.Namespace) -> Workload | None:
     if not args.maps:
         return None  # --summary or a resume from the database: nothing new is rendered
+    from ..sweep.scheduler import parse_scheduler
+    from ..sweep.task import cpu_count
+
     maps = _library(args.maps)
     scenes = [s for s in (args.scenes or "").split(",") if s.strip()]
-    return _measurement("sweep", args, maps, runs=len(maps) * max(1, len(scenes)))
+    spec = parse_scheduler(args.scheduler)
+    runs = len(maps) * max(1, len(scenes))
+    # a local cluster's workers run here at once (default: one per CPU); serial and a
+    # remote scheduler hold one run here (the remote workers' memory is theirs)
+    workers = (spec.workers or cpu_count()) if spec.kind == "local" else 1
+    w = _measurement("sweep", args, maps, runs=runs)
+    return dataclasses.replace(w, parallel=max(1, min(workers, runs)),
+                               worker_processes=workers if spec.kind == "local" else 0)
 
 
 def _transfer(args: argparse.Namespace) -> Workload:
@@ -160,7 +171,7 @@ def _gate(args: argparse.Namespace) -> Workload | None:
         runs += len(maps)
         if best is None or estimate(w).bytes > estimate(best).bytes:
             best = w
-    return None if best is None else Workload(**{**best.__dict__, "runs": max(1, runs)})
+    return None if best is None else dataclasses.replace(best, runs=max(1, runs))
 
 
 def _floor(command: str) -> Callable[[argparse.Namespace], Workload]:

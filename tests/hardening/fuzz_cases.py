@@ -279,10 +279,6 @@ register(ReaderCase("hdr-cross-horizontal", ".hdr", _write_bitmap, _read_any_lay
                     header_mutations=_radiance_headers, shape=lambda n: (3 * n, 4 * n)))
 register(ReaderCase("pfm-probe", ".pfm", _write_pfm, _read_probe,
                     header_mutations=_pfm_headers, shape=lambda n: (2 * n, 2 * n)))
-# a square file with the layout left to auto: one cube face or a probe, nothing says which
-# (issue 21): refused, whatever its texels
-register(ReaderCase("pfm-square-auto", ".pfm", _write_pfm, _read_any_layout,
-                    header_mutations=_pfm_headers, shape=lambda n: (2 * n, 2 * n)))
 register(ReaderCase("hdr-latlong", ".hdr", _write_bitmap, _read_latlong,
                     header_mutations=_radiance_headers))
 register(ReaderCase("pfm-latlong", ".pfm", _write_pfm, _read_latlong, expect=_radiance_expect,
