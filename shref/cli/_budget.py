@@ -72,10 +72,13 @@ def _pixels(resolution) -> int:
 
 
 def _measurement(command: str, args: argparse.Namespace, specs: list[str], *,
-                 runs: int = 1) -> Workload:
+                 runs: int = 1) -> Workload | None:
     """A render-and-measure workload (render, report, recommend, sweep tasks)."""
+    from .. import limits
     from .common import wants_gi
 
+    if args.resolution is not None and _pixels(args.resolution) > limits.limit("render_pixels"):
+        return None  # refused by the renderer's own limit, with its message
     spec, size = _largest(specs, args)
     orders = list(getattr(args, "orders", None) or [])
     top = max(orders, default=-1)
@@ -89,8 +92,12 @@ def _measurement(command: str, args: argparse.Namespace, specs: list[str], *,
 
 
 def _project(args: argparse.Namespace) -> Workload | None:
+    from .. import limits
+
     if not isinstance(args.order, int) or args.order < 0:
         return None  # refused by the command with its own message
+    if isinstance(args.samples, int) and not 0 < args.samples <= limits.limit("samples"):
+        return None  # likewise (SHREF_MAX_SAMPLES)
     spec, size = _largest([args.envmap], args)
     mc = args.method.startswith("montecarlo")
     samples = args.samples if isinstance(args.samples, int) and args.samples > 0 else (
@@ -136,7 +143,7 @@ def _sweep(args: argparse.Namespace) -> Workload | None:
     # remote scheduler hold one run here (the remote workers' memory is theirs)
     workers = (spec.workers or cpu_count()) if spec.kind == "local" else 1
     w = _measurement("sweep", args, maps, runs=runs)
-    return dataclasses.replace(w, parallel=max(1, min(workers, runs)),
+    return None if w is None else dataclasses.replace(w, parallel=max(1, min(workers, runs)),
                                worker_processes=workers if spec.kind == "local" else 0)
 
 
