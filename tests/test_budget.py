@@ -105,17 +105,40 @@ def test_the_refusal_names_the_map_and_its_size(tmp_path, monkeypatch, capsys):
     assert main(argv) == 0
 
 
+def test_the_issues_16k_report_is_refused_up_front(tmp_path, monkeypatch, capsys):
+    """The issue's case, a 16384 x 8192 map in a 16x16, 1-spp report (12 GB measured): the
+    estimate comes from the header alone, so a Radiance header without pixels reproduces
+    it; the default limit refuses it before anything is decoded. Raised above the estimate,
+    the run goes on to the reader, which finds the pixels missing."""
+    monkeypatch.delenv("SHREF_MAX_MEMORY", raising=False)
+    sky = tmp_path / "sky16k.hdr"
+    sky.write_bytes(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 8192 +X 16384\n")
+    argv = ["report", "sphere", "--envmap", str(sky), "--spp", "1", "--resolution", "16x16",
+            "--no-progress", "-o", str(tmp_path / "r")]
+    assert main(argv) == 2
+    line = _error(capsys)
+    assert line.startswith(f"shref: error: {sky}: report would need an estimated 11.6 GiB")
+    assert "(134,217,728 texels)" in line and "limit of 8.0 GiB" in line
+    monkeypatch.setenv("SHREF_MAX_MEMORY", "2**34")
+    assert main(argv) == 2
+    line = _error(capsys)
+    assert "would need" not in line and str(sky) in line  # the reader's own refusal
+    assert not (tmp_path / "r").exists()
+
+
 def test_the_default_limit_refuses_the_issues_report_at_the_texel_cap():
-    """The issue's case: a 16384 x 8192 map in a 16x16, 1-spp report (12 GB measured) and a
-    map at the texel cap (2^28) are refused by the default 8 GiB; a 4096 x 2048 one is not."""
+    """A map at the texel cap (2^28) is refused by the default 8 GiB in a report, and
+    projected within it; a 4096 x 2048 one is far below."""
     def report(texels, rows):
         return estimate(Workload("report", map_texels=texels, rendered_texels=texels,
                                  rendered_rows=rows, project_order=8, render_pixels=256,
                                  spp=1, renders=2, basis_order=8))
 
-    assert report(16384 * 8192, 8192).bytes > 8 * 2**30
     assert report(2**28, 16384).bytes > 8 * 2**30
     assert report(4096 * 2048, 2048).bytes < 2**30
+    project = estimate(Workload("project", map_texels=2**28, rendered_texels=2**28,
+                                rendered_rows=16384, project_order=2))
+    assert project.bytes < 8 * 2**30  # a map shref reads can always be projected
 
 
 def _workload(argv: str):
