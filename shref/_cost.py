@@ -14,15 +14,16 @@ measurements and how far the model is from each):
 
 memory
     a command's fixed floor (interpreter, Mitsuba, Dr.Jit; the report's plotting; 150 MiB
-    per worker process of a local sweep, each holding one measurement at a time), plus
-    per texel of the map: 24 bytes when it is only decoded and projected, 91 bytes when it
-    is rendered (shref's float32 copy, the bitmap handed to Mitsuba and Mitsuba's
-    ``envmap`` emitter, which holds an RGBA copy, a luminance warp and its CDFs: 3-5x the
-    map while it is built); per (row x SH coefficient) of the quadrature's θ tables 105
-    bytes; per film value (pixels x channels, 20 + (L+1)² channels with the basis moments)
-    6 float32 copies; per basis channel 0.25 MiB of LLVM compilation of the integrator;
-    per SH coefficient of a Monte Carlo projection 4 MiB (its batches of samples); per
-    (ray x coefficient) of ``shref transfer``'s batches of 2^21 rays 5 bytes.
+    per worker process of a local sweep, each holding one measurement at a time), plus per
+    texel of the map: 24 bytes when it is only decoded and projected, 91 bytes when it is
+    rendered (shref's float32 copy, the bitmap handed to Mitsuba, and Mitsuba's ``envmap``
+    emitter, which converts it, pads it by a column, uploads it as a tensor and builds a
+    luminance image and its sampling warp: 5.5x the map at its peak); per (row x SH
+    coefficient) of the quadrature's θ tables 105 bytes; per film value (pixels x channels,
+    20 + (L+1)² channels with the basis moments) 6 float32 copies; per basis channel 0.25
+    MiB of LLVM compilation of the integrator; per SH coefficient of a Monte Carlo
+    projection 4 MiB (its batches of samples); per (ray x coefficient) of ``shref
+    transfer``'s batches of 2^21 rays 5 bytes.
 time
     a fixed start (20 s more for a sweep's Dask cluster, 6 s for transfer's tracing of a
     built-in mesh) and 4-7 s per measurement for its fits, metrics, images and pages,
@@ -31,8 +32,9 @@ time
     dominates beyond order 16: about 10 minutes at order 60), 0.3 µs + 3 ns x channels
     per camera sample, and 2 µs x (L+1)²/9 per Monte Carlo sample.
 
-Estimates are meant to be within a factor of 2 of the measured peak memory and of 3 of the
-time on this machine (a faster or busier machine shifts the time, not the memory).
+Estimates are meant to be within a factor of 1.5 of the measured peak memory (measured:
+0.82-1.24 on 29 runs of every command but bench) and of 3 of the time on this machine
+(measured: 0.62-1.81; a faster or busier machine shifts the time, not the memory).
 """
 
 from __future__ import annotations

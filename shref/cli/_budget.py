@@ -25,8 +25,6 @@ __all__ = ["check_budget", "BUILDERS", "LIBRARY_HEADERS", "SCENE_FILM_PIXELS"]
 LIBRARY_HEADERS = 8
 #: pixels assumed for ``--resolution scene`` (a user scene's film is read only when loaded)
 SCENE_FILM_PIXELS = 512 * 512
-#: Monte Carlo samples of ``shref project --method montecarlo`` without ``--samples``
-DEFAULT_MC_SAMPLES = 1 << 20
 
 
 def _largest(specs: Iterable[str], args: argparse.Namespace):
@@ -93,6 +91,7 @@ def _measurement(command: str, args: argparse.Namespace, specs: list[str], *,
 
 def _project(args: argparse.Namespace) -> Workload | None:
     from .. import limits
+    from ..sh.montecarlo import DEFAULT_SAMPLES
 
     if not isinstance(args.order, int) or args.order < 0:
         return None  # refused by the command with its own message
@@ -100,8 +99,7 @@ def _project(args: argparse.Namespace) -> Workload | None:
         return None  # likewise (SHREF_MAX_SAMPLES)
     spec, size = _largest([args.envmap], args)
     mc = args.method.startswith("montecarlo")
-    samples = args.samples if isinstance(args.samples, int) and args.samples > 0 else (
-        DEFAULT_MC_SAMPLES)
+    samples = args.samples if isinstance(args.samples, int) else DEFAULT_SAMPLES
     return Workload("project", **_map_fields(spec, size),
                     project_order=-1 if mc else args.order,
                     mc_samples=samples if mc else 0, mc_order=args.order if mc else -1)
@@ -114,17 +112,17 @@ def _map_only(command: str) -> Callable[[argparse.Namespace], Workload]:
     return build
 
 
-def _render(args: argparse.Namespace) -> Workload:
+def _render(args: argparse.Namespace) -> Workload | None:
     return _measurement("render", args, [args.envmap])
 
 
-def _report(args: argparse.Namespace) -> Workload:
+def _report(args: argparse.Namespace) -> Workload | None:
     from ..envmap.builtin import DEFAULT_ENVMAP
 
     return _measurement("report", args, [args.envmap or DEFAULT_ENVMAP])
 
 
-def _recommend(args: argparse.Namespace) -> Workload:
+def _recommend(args: argparse.Namespace) -> Workload | None:
     maps = _library(args.envmap)
     return _measurement("recommend", args, maps, runs=len(maps))
 
