@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import shref  # noqa: F401  (sets up libLLVM before drjit loads)
-from shref._cost import LONG_ORDER, Workload, estimate, is_long
+from shref._cost import Workload, estimate, is_long
 from shref.cli import build_parser, main
 from shref.cli._budget import BUILDERS
 from shref.cli.common import check_flags
@@ -151,7 +151,7 @@ def _workload(argv: str):
     "recommend --envmap builtin:constant --orders 0-60",  # the issue's --max-order 60
     "report --orders 0-128",
     "project builtin:constant --order 2 --method montecarlo --samples 2147483648 -o x.json",
-    f"render sphere --envmap builtin:constant --orders 0-{LONG_ORDER + 1} -o x",
+    "render sphere --envmap builtin:constant --orders 0-17 -o x",  # the issue: orders > 16
 ])
 def test_the_issues_long_runs_are_long(argv):
     w = _workload(argv)
@@ -166,9 +166,12 @@ def test_default_runs_are_not_announced():
 
 
 def test_a_long_run_prints_its_estimate_first(tmp_path, capsys):
-    """Order 17 of a closed-form map is quick but above the announced order: one stderr
-    line with the time and memory, then the run."""
-    assert main(["project", "builtin:constant", "--order", str(LONG_ORDER + 1), "-o",
+    """Order 17 of a closed-form map is quick but above the announced order (the issue:
+    orders > 16); order 16 is not announced: one stderr line with the time and memory."""
+    assert main(["project", "builtin:constant", "--order", "16", "-o",
+                 str(tmp_path / "c.json")]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(["project", "builtin:constant", "--order", "17", "-o",
                  str(tmp_path / "c.json")]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("shref: project: estimated "), err
@@ -176,9 +179,10 @@ def test_a_long_run_prints_its_estimate_first(tmp_path, capsys):
 
 
 def test_memory_estimate_within_its_factor_of_a_measured_peak(tmp_path):
-    """A fresh ``shref render`` of a 2048 x 1024 map (the map's term dominates): its peak
-    RSS (wait4) within a factor 1.5 of the estimate either way (docs/hardening.md: the
-    measured cases are within 0.82-1.24)."""
+    """A fresh ``shref render`` of a 2048 x 1024 map (the map's term is the largest): its
+    peak RSS (wait4) within a factor 1.35 of the estimate either way (docs/hardening.md:
+    this case measured 1.10, all 29 cases 0.82-1.24; 1.35 leaves that spread as margin and
+    still fails when the per-texel cost of a rendered map is doubled or halved)."""
     sky = _map(tmp_path, 2048, 1024)
     argv = ["render", "sphere", "--envmap", str(sky), "--spp", "1", "--resolution", "8x8",
             "--orders", "0-2", "--no-cache", "--no-progress", "-o", str(tmp_path / "r")]
@@ -191,4 +195,4 @@ def test_memory_estimate_within_its_factor_of_a_measured_peak(tmp_path):
     args = build_parser().parse_args(argv)
     check_flags(args)
     predicted = estimate(BUILDERS["render"](args)).bytes
-    assert 1 / 1.5 <= predicted / peak <= 1.5, (predicted / 2**20, peak / 2**20)
+    assert 1 / 1.35 <= predicted / peak <= 1.35, (predicted / 2**20, peak / 2**20)
