@@ -46,7 +46,7 @@ from . import limits
 from .errors import ShrefInputError
 
 __all__ = ["Workload", "Estimate", "estimate", "check", "is_long", "LONG_RUN_SECONDS",
-           "LONG_ORDER", "FLOOR_MIB"]
+           "LONG_ORDER", "FLOOR_MIB", "FIXED_CHANNELS"]
 
 _MIB = 2**20
 
@@ -62,7 +62,9 @@ _DECODE_BYTES = 24        # per decoded texel (float32 RGB twice: decode, checks
 _RENDER_BYTES = 91        # per rendered lat-long texel (shref + bitmap + Mitsuba envmap)
 _TABLE_BYTES = 105        # per (row x SH coefficient) of the quadrature's theta tables
 _FILM_COPIES = 6          # float32 copies of the film (Mitsuba film, develop, numpy, runs)
-_FIXED_CHANNELS = 20      # R, G, B, A and the 16 fixed AOVs of the reference integrator
+#: film channels besides the (L+1)² basis moments: R, G, B, A and the 16 fixed AOVs of the
+#: reference integrator (len(shref.reference.integrator.channel_layout(-1)), tested)
+FIXED_CHANNELS = 20
 _COMPILE_BYTES = _MIB // 4  # per basis channel: LLVM compilation of the integrator
 _MC_BYTES = 4 * _MIB      # per SH coefficient of a Monte Carlo projection (its batches)
 _RAY_BYTES = 5            # per (traced ray x SH coefficient) of a per-vertex batch
@@ -142,7 +144,7 @@ class Estimate:
 
 
 def _channels(w: Workload) -> int:
-    return _FIXED_CHANNELS + (w.basis_order + 1) ** 2 if w.renders else 0
+    return FIXED_CHANNELS + (w.basis_order + 1) ** 2 if w.renders else 0
 
 
 def estimate(w: Workload) -> Estimate:

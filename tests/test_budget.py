@@ -149,7 +149,8 @@ def _workload(argv: str):
 
 @pytest.mark.parametrize("argv", [
     "recommend --envmap builtin:constant --orders 0-60",  # the issue's --max-order 60
-    "report --orders 0-128",
+    "project builtin:polynomial --order 128 -o x.json",  # the issue's --orders 0-128
+    "report --orders 0-40 --resolution 64x64",  # (0-128 at 256x256: SHREF_MAX_RENDER_VALUES)
     "project builtin:constant --order 2 --method montecarlo --samples 2147483648 -o x.json",
     "render sphere --envmap builtin:constant --orders 0-17 -o x",  # the issue: orders > 16
 ])
@@ -178,21 +179,42 @@ def test_a_long_run_prints_its_estimate_first(tmp_path, capsys):
     assert "of memory" in err[0] and "factor of 3" in err[0]
 
 
+_PEAK_CHILD = """
+import sys
+from shref.cli import main
+rc = main(sys.argv[2:])
+with open('/proc/self/status') as f:  # this process image's peak (reset by exec)
+    hwm = next(line.split()[1] for line in f if line.startswith('VmHWM:'))
+open(sys.argv[1], 'w').write(hwm)
+sys.exit(rc)
+"""
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs Linux /proc")
 def test_memory_estimate_within_its_factor_of_a_measured_peak(tmp_path):
     """A fresh ``shref render`` of a 2048 x 1024 map (the map's term is the largest): its
-    peak RSS (wait4) within a factor 1.35 of the estimate either way (docs/hardening.md:
-    this case measured 1.10, all 29 cases 0.82-1.24; 1.35 leaves that spread as margin and
-    still fails when the per-texel cost of a rendered map is doubled or halved)."""
+    peak RSS within a factor 1.35 of the estimate either way (docs/hardening.md: this case
+    measured 1.10, all 29 cases 0.82-1.24; 1.35 leaves that spread as margin and still
+    fails when the per-texel cost of a rendered map is doubled or halved). The peak is the
+    child's own VmHWM: ``wait4``'s ``ru_maxrss`` would count the pytest process it was
+    forked from (getrusage keeps the maximum across exec)."""
     sky = _map(tmp_path, 2048, 1024)
     argv = ["render", "sphere", "--envmap", str(sky), "--spp", "1", "--resolution", "8x8",
             "--orders", "0-2", "--no-cache", "--no-progress", "-o", str(tmp_path / "r")]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-m", "shref", *argv], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    assert os.waitstatus_to_exitcode(status) == 0, proc.stderr.read().decode()
-    peak = usage.ru_maxrss * 1024  # kilobytes on Linux
+    hwm = tmp_path / "hwm"
+    proc = subprocess.run([sys.executable, "-c", _PEAK_CHILD, str(hwm), *argv], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    peak = int(hwm.read_text()) * 1024  # kB
     args = build_parser().parse_args(argv)
     check_flags(args)
     predicted = estimate(BUILDERS["render"](args)).bytes
     assert 1 / 1.35 <= predicted / peak <= 1.35, (predicted / 2**20, peak / 2**20)
+
+
+def test_fixed_channels_are_the_integrators():
+    from shref._cost import FIXED_CHANNELS
+    from shref.reference.integrator import channel_layout
+
+    assert FIXED_CHANNELS == len(["R", "G", "B", "A"]) + len(channel_layout(-1))

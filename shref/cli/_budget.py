@@ -17,7 +17,7 @@ import dataclasses
 import os
 from collections.abc import Callable, Iterable
 
-from .._cost import Workload, check
+from .._cost import FIXED_CHANNELS, Workload, check
 
 __all__ = ["check_budget", "BUILDERS", "LIBRARY_HEADERS", "SCENE_FILM_PIXELS"]
 
@@ -83,6 +83,9 @@ def _measurement(command: str, args: argparse.Namespace, specs: list[str], *,
     # a measurement's fits read order-2 moments (ZH3); render projects max(orders) unless
     # given --coefficients
     basis = top if command == "render" else max(top, 2)
+    if args.resolution is not None and _pixels(args.resolution) * (
+            FIXED_CHANNELS + (basis + 1) ** 2) > limits.limit("render_values"):
+        return None  # the film's own limit (SHREF_MAX_RENDER_VALUES), with its message
     project = -1 if getattr(args, "coefficients", None) else basis
     return Workload(command, **_map_fields(spec, size), project_order=project,
                     render_pixels=_pixels(args.resolution), spp=_spp(args),
