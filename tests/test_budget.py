@@ -218,3 +218,19 @@ def test_fixed_channels_are_the_integrators():
     from shref.reference.integrator import channel_layout
 
     assert FIXED_CHANNELS == len(["R", "G", "B", "A"]) + len(channel_layout(-1))
+
+
+def test_orders_0_128_refused_before_the_projection(monkeypatch, capsys, tmp_path):
+    """The issue's ``--orders 0-128`` at the default 256x256: a film of 16,661 channels per
+    pixel is above SHREF_MAX_RENDER_VALUES. The renderer refused it only after the order-128
+    projection had run; the budget refuses it first, with the renderer's message."""
+    import shref.measure.run as run
+
+    def never(*args, **kwargs):
+        raise AssertionError("projected before the refusal")
+
+    monkeypatch.setattr(run, "project", never)
+    assert main(["report", "--orders", "0-128", "-o", str(tmp_path / "r")]) == 2
+    line = _error(capsys)
+    assert "16661 channels" in line and "SHREF_MAX_RENDER_VALUES" in line
+    assert not (tmp_path / "r").exists()

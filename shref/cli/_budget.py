@@ -37,17 +37,29 @@ def _largest(specs: Iterable[str], args: argparse.Namespace):
     others = [s for s in specs if s not in set(files)]
     best = (None, None)
     for spec in files[:LIBRARY_HEADERS] + others[:LIBRARY_HEADERS]:
-        size = map_size(spec, layout=getattr(args, "layout", "auto") or "auto",
-                        rows=getattr(args, "rows", None))
+        size = _quiet(map_size, spec, layout=getattr(args, "layout", "auto") or "auto",
+                      rows=getattr(args, "rows", None))
         if size is not None and (best[1] is None or size.rendered > best[1].rendered):
             best = (spec, size)
     return best
 
 
-def _library(specs: Iterable[str]) -> list[str]:
+def _quiet(read: Callable, *args, **kwargs):
+    """``read(...)``, or None where it refuses an input: a bad header, folder or gate file
+    is the command's to report, in its own order (output targets first), before any work
+    there too; only the limits are refused here."""
+    from ..errors import ShrefInputError
+
+    try:
+        return read(*args, **kwargs)
+    except ShrefInputError:
+        return None
+
+
+def _library(specs: Iterable[str]) -> list[str] | None:
     from ..envmap.library import expand_maps
 
-    return expand_maps(specs)
+    return _quiet(expand_maps, specs)
 
 
 def _map_fields(spec: str | None, size) -> dict:
@@ -75,17 +87,17 @@ def _measurement(command: str, args: argparse.Namespace, specs: list[str], *,
     from .. import limits
     from .common import wants_gi
 
-    if args.resolution is not None and _pixels(args.resolution) > limits.limit("render_pixels"):
-        return None  # refused by the renderer's own limit, with its message
+    if specs is None:
+        return None
     spec, size = _largest(specs, args)
     orders = list(getattr(args, "orders", None) or [])
     top = max(orders, default=-1)
     # a measurement's fits read order-2 moments (ZH3); render projects max(orders) unless
     # given --coefficients
     basis = top if command == "render" else max(top, 2)
-    if args.resolution is not None and _pixels(args.resolution) * (
-            FIXED_CHANNELS + (basis + 1) ** 2) > limits.limit("render_values"):
-        return None  # the film's own limit (SHREF_MAX_RENDER_VALUES), with its message
+    if args.resolution is not None:  # the renderer's own limits, with its messages, now
+        limits.check_render_pixels(*args.resolution)
+        limits.check_render_values(*args.resolution, FIXED_CHANNELS + (basis + 1) ** 2)
     project = -1 if getattr(args, "coefficients", None) else basis
     return Workload(command, **_map_fields(spec, size), project_order=project,
                     render_pixels=_pixels(args.resolution), spp=_spp(args),
@@ -98,8 +110,10 @@ def _project(args: argparse.Namespace) -> Workload | None:
 
     if not isinstance(args.order, int) or args.order < 0:
         return None  # refused by the command with its own message
-    if isinstance(args.samples, int) and not 0 < args.samples <= limits.limit("samples"):
-        return None  # likewise (SHREF_MAX_SAMPLES)
+    if isinstance(args.samples, int):
+        if args.samples < 1:
+            return None  # refused by the command with its own message
+        limits.check_samples(args.samples)  # the command's own limit, now
     spec, size = _largest([args.envmap], args)
     mc = args.method.startswith("montecarlo")
     samples = args.samples if isinstance(args.samples, int) else DEFAULT_SAMPLES
@@ -127,7 +141,7 @@ def _report(args: argparse.Namespace) -> Workload | None:
 
 def _recommend(args: argparse.Namespace) -> Workload | None:
     maps = _library(args.envmap)
-    return _measurement("recommend", args, maps, runs=len(maps))
+    return _measurement("recommend", args, maps, runs=len(maps or ()))
 
 
 def _sweep(args: argparse.Namespace) -> Workload | None:
@@ -137,8 +151,10 @@ def _sweep(args: argparse.Namespace) -> Workload | None:
     from ..sweep.task import cpu_count
 
     maps = _library(args.maps)
+    spec = _quiet(parse_scheduler, args.scheduler)
+    if maps is None or spec is None:
+        return None
     scenes = [s for s in (args.scenes or "").split(",") if s.strip()]
-    spec = parse_scheduler(args.scheduler)
     runs = len(maps) * max(1, len(scenes))
     # a local cluster's workers run here at once (default: one per CPU); serial and a
     # remote scheduler hold one run here (the remote workers' memory is theirs)
@@ -167,10 +183,12 @@ def _gate(args: argparse.Namespace) -> Workload | None:
     from ..decide.gate_file import read_gate_file
 
     best, runs = None, 0
-    for c in read_gate_file(args.gates):
+    for c in _quiet(read_gate_file, args.gates) or ():
         if c.library == "sweep":
             continue
         maps = _library([c.envmap]) if c.library == "folder" else [c.envmap]
+        if maps is None:
+            return None
         spec, size = _largest(maps, args)
         top = max(c.order if c.order is not None else 8, 2)
         w = Workload("gate", **_map_fields(spec, size), project_order=top,
@@ -205,15 +223,11 @@ BUILDERS: dict[str, Callable[[argparse.Namespace], Workload | None]] = {
 
 def check_budget(args: argparse.Namespace) -> None:
     """Estimate the command's peak memory (refused above ``SHREF_MAX_MEMORY``: exit 2) and
-    announce a long run on stderr, before any work (:func:`shref._cost.check`)."""
-    from ..errors import ShrefInputError
-
+    announce a long run on stderr, before any work (:func:`shref._cost.check`); the
+    renderer's and the Monte Carlo sampler's own limits (render pixels, film values,
+    samples) are checked here too, with their messages, so they also refuse before any
+    work. Inputs that cannot be read are left to the command (:func:`_quiet`)."""
     build = BUILDERS.get(getattr(args, "command", None) or "")
-    try:
-        workload = None if build is None else build(args)
-    except ShrefInputError:
-        # a bad input (a gate file, a map header, a folder) is the command's to report, in
-        # its own order (output targets first): it fails before any work there too
-        workload = None
+    workload = None if build is None else build(args)
     if workload is not None:
         check(workload)
