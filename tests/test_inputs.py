@@ -288,17 +288,95 @@ def test_errors_never_quote_the_file(tmp_path, capsys):
 
 def test_a_folder_of_maps_is_a_library_not_a_cube(tmp_path, capsys):
     """A folder holding one cube's six faces among other maps was read as that cube; now a
-    folder of more than six images is refused unless the cube is given explicitly."""
+    folder is a library everywhere (six faces alone too): a cube is given explicitly."""
     lib = tmp_path / "lib"
     lib.mkdir()
     for face in ("px", "nx", "py", "ny", "pz", "nz"):
         write_exr(lib / f"sky_{face}.exr", np.full((4, 4, 3), 0.5, np.float32))
-    assert _project(lib, tmp_path / "six.json") == 0  # only the six faces: a cube
-    write_exr(lib / "other.exr", np.full((8, 16, 3), 0.5, np.float32))
-    assert _project(lib, tmp_path / "c.json") == 2
-    line = _error(capsys)
-    assert str(lib) in line and "a folder of maps is a library" in line
+    for extra in (False, True):  # only the six faces, then with another map beside them
+        if extra:
+            write_exr(lib / "other.exr", np.full((8, 16, 3), 0.5, np.float32))
+        assert _project(lib, tmp_path / "c.json") == 2
+        line = _error(capsys)
+        assert str(lib) in line and "a folder of maps is a library" in line
+        assert "--layout cube-faces" in line and not (tmp_path / "c.json").exists()
     assert _project(lib / "sky_{face}.exr", tmp_path / "p.json") == 0
     assert _project(lib, tmp_path / "d.json", "--layout", "cube-faces") == 0
-    np.testing.assert_array_equal(_c00(tmp_path / "p.json"), _c00(tmp_path / "six.json"))
-    np.testing.assert_array_equal(_c00(tmp_path / "d.json"), _c00(tmp_path / "six.json"))
+    np.testing.assert_array_equal(_c00(tmp_path / "d.json"), _c00(tmp_path / "p.json"))
+
+
+def test_a_square_image_needs_layout_probe(tmp_path, capsys):
+    """A square image is one face of a cube as often as an angular probe: read as a probe
+    only when told (--layout probe) or when its name says so."""
+    face = write_exr(tmp_path / "sky_px.exr", np.full((8, 8, 3), 0.5, np.float32))
+    assert _project(face, tmp_path / "c.json") == 2
+    line = _error(capsys)
+    assert str(face) in line and "--layout probe" in line and "square 8x8" in line
+    assert not (tmp_path / "c.json").exists()
+    assert _project(face, tmp_path / "c.json", "--layout", "probe") == 0
+    named = tmp_path / "grace_probe.exr"
+    named.write_bytes(face.read_bytes())
+    assert _project(named, tmp_path / "n.json") == 0  # named a probe
+    np.testing.assert_array_equal(_c00(tmp_path / "n.json"), _c00(tmp_path / "c.json"))
+
+
+def _obj(path, text):
+    path.write_text(text)
+    return path
+
+
+_OBJ_V = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\n"
+
+
+@pytest.mark.parametrize("body, text", [
+    (_OBJ_V + "f 1 2 4\n", "v indices must be 1 .. 3"),  # Mitsuba: its words, the scene named
+    (_OBJ_V + "f 1 2 0\n", "v indices must be 1 .. 3"),
+    (_OBJ_V + "f -1 -2 -3\n", "relative (negative)"),  # Mitsuba read it as 2^32 - 1
+    ("v -1 -1 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "1 of 3 OBJ vertex positions are NaN"),
+    (_OBJ_V + "f 1/1 2/1 3/1\n", "vt indices but the file has no vt"),
+    (_OBJ_V + "vn 0 0 1\nf 1//1 2//1 3//2\n", "vn indices must be 1 .. 1"),
+    (_OBJ_V + "f 1 2\n", "a face needs at least 3 vertices"),
+    ("root:x:0:0:root:/root:/bin/bash\n", "OBJ mesh has no faces"),  # Mitsuba: "normals"
+    ("v secret:x:0 0 0\n" + _OBJ_V + "f 1 2 3\n", "line 1 of the OBJ mesh is not a valid v"),
+    (_OBJ_V + "f secret 2 3\n", "line 4 of the OBJ mesh is not a valid f"),
+])
+def test_bad_obj_meshes_refused_naming_the_mesh(tmp_path, capsys, body, text):
+    mesh = _obj(tmp_path / "m.obj", body)
+    scene = tmp_path / "s.xml"
+    scene.write_text(f'<scene version="3.0.0">{_SENSOR}<shape type="obj">'
+                     '<string name="filename" value="m.obj"/></shape></scene>')
+    assert main(["render", str(scene), "--envmap", "builtin:constant", *RENDER, "--no-cache",
+                 "-o", str(tmp_path / "r")]) == 2
+    line = _error(capsys)
+    assert str(mesh) in line and text in line
+    rest = line.replace(str(mesh), "").replace(str(scene), "")
+    assert "secret" not in rest and "root" not in rest  # never the file's contents
+    assert not (tmp_path / "r").exists()
+
+
+def test_good_obj_mesh_renders(tmp_path):
+    """Comments, groups, polygons and v/vt/vn corners are read; the check passes them."""
+    _obj(tmp_path / "m.obj", "# a quad\no quad\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n"
+         "vt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1 4/1/1\n")
+    scene = tmp_path / "s.xml"
+    scene.write_text(f'<scene version="3.0.0">{_SENSOR}<shape type="obj">'
+                     '<string name="filename" value="m.obj"/></shape></scene>')
+    assert main(["render", str(scene), "--envmap", "builtin:constant", *RENDER, "--no-cache",
+                 "-o", str(tmp_path / "r")]) == 0
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="no /dev/zero")
+def test_scene_mesh_at_dev_zero_refused_not_hashed(tmp_path, capsys):
+    """/dev/zero (read, never written) as a $param default mesh: refused before the cache key
+    or the sweep's resume key would hash it (the issue: 1 TB read in 700 s)."""
+    scene = _scene(tmp_path / "s.xml", "/dev/zero", param=True)
+    for argv in (["render", str(scene), "--envmap", "builtin:constant", *RENDER,
+                  "-o", str(tmp_path / "r")],
+                 ["recommend", str(scene), "--envmap", "builtin:constant", *RENDER]):
+        assert main(argv) == 2
+        assert "/dev/zero, which is not a regular file" in _error(capsys)
+    from shref.errors import ShrefInputError
+    from shref.sweep.task import scene_content_hash
+
+    with pytest.raises(ShrefInputError, match="not a regular file"):
+        scene_content_hash(str(scene))

@@ -420,6 +420,7 @@ def _measure_render(settings: RunSettings, rendered: RenderedMap, render: Refere
     treatments = resolve_auto(settings.occlusion, render)
     if "prt-interreflected" in treatments and render.gi is None and not decisive:
         render = attach_gi(render, rendered, gi, cache=settings.cache, progress=progress)
+    _release_render_memory()
     m = Measurement.of(settings, rendered, render, projection,
                        timing={"project_s": project_s,
                                "render_s": render_s + time.perf_counter() - t1})
@@ -428,6 +429,19 @@ def _measure_render(settings: RunSettings, rendered: RenderedMap, render: Refere
         with _prediction_progress(m, progress):
             _add_predictions(m, settings, treatments, progress)
     return m
+
+
+def _release_render_memory() -> None:
+    """Hand the memory of the finished render's Mitsuba scene (its envmap emitter holds
+    about 3x the map's float32 size, docs/hardening.md "Memory") back to the system:
+    Dr.Jit keeps freed allocations in a cache of its own, which would otherwise sit under
+    every later stage (fits, images) and raise the run's peak by that much."""
+    import gc
+
+    import drjit as dr
+
+    gc.collect()
+    dr.flush_malloc_cache()
 
 
 @contextlib.contextmanager
