@@ -4,7 +4,7 @@
 tasks are skipped by map content hash and settings). ``shref sweep --summary DIR``
 writes the summary of what the database holds, at any time. Exit codes: 0 every task
 measured, 1 some tasks failed (recorded with their errors, listed), 2 bad input, 3 no
-backend, 130 interrupted (everything finished so far is kept).
+backend, 130 interrupted (everything finished so far is kept; one line says how to resume).
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ DEFAULT_SCENES = "sphere"
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``shref sweep`` and its options on the subcommand parsers ``sub``."""
+    from ..sweep.runner import DEFAULT_RETRIES, DEFAULT_TASK_TIMEOUT
     from .common import GI_FLAGS, MAP_FLAGS, MEASURE_FLAGS, add_flags
 
     p = sub.add_parser(
@@ -41,9 +42,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", default="local",
                    help="local (one worker per core, default), local:N, tcp://HOST:PORT (an "
                         "existing Dask scheduler) or serial (in this process)")
-    p.add_argument("--retries", type=int, default=2,
-                   help="extra attempts of a task that failed other than by bad input "
-                        "(default 2)")
+    p.add_argument("--retries", type=int, default=DEFAULT_RETRIES,
+                   help="extra attempts of a task that failed other than by bad input or a "
+                        f"timeout (default {DEFAULT_RETRIES})")
+    p.add_argument("--task-timeout", type=float, default=DEFAULT_TASK_TIMEOUT,
+                   metavar="SECONDS",
+                   help="fail a task that executes longer than this on a Dask worker, and "
+                        f"restart the worker (default {DEFAULT_TASK_TIMEOUT:g}; 0 for none; "
+                        "not applied by --scheduler serial)")
     p.add_argument("--drjit-threads", type=int, default=None,
                    help="Dr.Jit threads per worker (default: the CPUs of its host shared "
                         "among the Dask threads there; 1 per worker for local)")
@@ -113,8 +119,8 @@ def _summary_only(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``shref sweep``; returns the exit code (bad input raises ``ShrefInputError``)."""
-    from ..sweep.runner import run_sweep
-    from ..sweep.scheduler import parse_scheduler
+    from ..sweep.runner import SweepInterrupted, check_task_timeout, run_sweep
+    from ..sweep.scheduler import check_memory_limit, parse_scheduler
 
     if args.summary is not None:
         return _summary_only(args)
@@ -135,13 +141,22 @@ def run(args: argparse.Namespace) -> int:
     if args.memory_limit is not None and spec.kind != "local":
         raise ShrefInputError("--memory-limit is for --scheduler local / local:N (an existing "
                               "cluster's workers take dask worker --memory-limit)")
+    check_memory_limit(args.memory_limit)
+    task_timeout = check_task_timeout(args.task_timeout)
     settings = _settings(args)
     dashboard = None if args.dashboard_address in ("none", "") else args.dashboard_address
-    outcome = run_sweep(args.maps, settings, args.output, scheduler=spec,
-                        retries=args.retries, variant=args.variant,
-                        drjit_threads=args.drjit_threads, progress=not args.no_progress,
-                        summary=not args.no_summary, dashboard_address=dashboard,
-                        memory_limit=args.memory_limit)
+    try:
+        outcome = run_sweep(args.maps, settings, args.output, scheduler=spec,
+                            retries=args.retries, task_timeout=task_timeout,
+                            variant=args.variant, drjit_threads=args.drjit_threads,
+                            progress=not args.no_progress, summary=not args.no_summary,
+                            dashboard_address=dashboard, memory_limit=args.memory_limit)
+    except SweepInterrupted as stop:
+        o = stop.outcome
+        print(f"shref: sweep interrupted: {o.computed + o.skipped} of {o.planned} tasks "
+              f"stored in {o.database} ({o.computed} measured in this run); run the same "
+              "command again to resume", file=sys.stderr)
+        return 130
     if outcome.summary:
         print(f"summary: {outcome.summary['html']}\n         {outcome.summary['markdown']}")
     print(f"database: {outcome.database}")

@@ -14,7 +14,9 @@ per environment map, in a stable order:
 * a map reached twice (a file named twice, through a symlink, or a folder's link back up
   such as ``ln -s . lib/loop``) is one map: specs are de-duplicated by resolved path (the
   first spelling kept), and each real folder is searched once;
-* a file name that is not valid UTF-8 is refused (it could not be stored or shown).
+* a file name that is not valid UTF-8 is refused (it could not be stored or shown);
+* an image name that is not a regular file (a FIFO, device or socket named ``*.exr``) is
+  refused before anything opens it (opening a FIFO blocks until a writer comes).
 """
 
 from __future__ import annotations
@@ -70,6 +72,14 @@ def _check_name(path: str) -> str:
     return path
 
 
+def _check_regular(path: Path) -> None:
+    """Refuse an image name that is not a regular file (``stat`` only: never opened; a
+    broken link is left to the reader, which names it missing)."""
+    if path.exists() and not path.is_file():
+        raise ShrefInputError("is not a regular file (a FIFO, device or socket); a map is "
+                              "an image file", _check_name(str(path)))
+
+
 def _scan(folder: Path) -> list[str]:
     """Image files under ``folder``, links followed, each real folder visited once (a link
     back up, ``ln -s . lib/loop``, is not a second copy of the library)."""
@@ -88,6 +98,8 @@ def _scan(folder: Path) -> list[str]:
         dirs.sort()
         files = sorted(Path(root) / n for n in names
                        if Path(n).suffix.lower() in IMAGE_SUFFIXES and not n.startswith("."))
+        for f in files:
+            _check_regular(f)
         out += [_check_name(str(f)) for f in _group_cube_faces(files)]
     return out
 
@@ -107,7 +119,8 @@ def expand_maps(specs: Iterable[str]) -> list[str]:
     Raises
     ------
     ShrefInputError
-        A path that does not exist, a folder without maps, or no maps at all.
+        A path that does not exist, a folder without maps, or no maps at all; a name that
+        is not valid UTF-8 or not a regular file.
     """
     out: dict[str, str] = {}  # resolved path -> first spelling; a library may hold 10^4 maps
     for spec in specs:
@@ -124,6 +137,8 @@ def expand_maps(specs: Iterable[str]) -> list[str]:
                         "recursively)", p)
             elif p.is_file():
                 found = [_check_name(str(p.absolute()))]
+            elif p.exists():
+                _check_regular(p)
             else:
                 raise ShrefInputError("no such map file or folder", p)
         for f in found:

@@ -22,6 +22,9 @@ SQL words):
     whose process died stays ``running``), wall time.
 ``tasks``
     One row per (map path, map content hash, settings key) = :func:`~shref.sweep.task.task_key`:
+    ``map_stat`` (the map files' resolved paths, sizes and ``st_mtime_ns`` as JSON,
+    :func:`~shref.sweep.maps.map_stat`: a resume recognises an unchanged map by it without
+    hashing; NULL in databases made before it was recorded, which then hash once),
     ``status`` ``done`` or ``failed`` (with ``attempts``, ``error``, ``error_kind``,
     ``traceback``), ``current`` (1 for the latest content of each map path under each
     settings key; older content stays as history), the settings JSON, the reference
@@ -79,11 +82,13 @@ _ENVIRONMENT = {"host": "host", "worker": "worker", "pid": "pid", "peak_rss_mib"
                 "drjit_version": "drjit", "numpy_version": "numpy",
                 "python_version": "python", "variant": "variant",
                 "drjit_threads": "drjit_threads"}
-_TASK_COLUMNS = ("task_key", "map", "map_hash", "scene", "settings_key", "settings_json",
-                 "status", "current", "attempts", "error", "error_kind", "traceback", "run_id",
+_TASK_COLUMNS = ("task_key", "map", "map_hash", "map_stat", "scene", "settings_key",
+                 "settings_json", "status", "current", "attempts", "error", "error_kind",
+                 "traceback", "run_id",
                  "started_utc", "finished_utc", "decision_reference", *_TIMING, *_ENVIRONMENT)
 #: columns added after the first release of the schema: added to older databases on open
-_ADDED = {"tasks": {**{c: "REAL" for c in _TIMING}, "decision_reference": "TEXT"},
+_ADDED = {"tasks": {**{c: "REAL" for c in _TIMING}, "decision_reference": "TEXT",
+                    "map_stat": "TEXT"},
           "rows": {"vertex_floats": "INTEGER"}}
 
 
@@ -113,7 +118,8 @@ def _schema() -> list[str]:
             failed INTEGER DEFAULT 0, retried INTEGER DEFAULT 0, wall_s REAL, host TEXT,
             pid INTEGER)""",
         f"""CREATE TABLE IF NOT EXISTS tasks (
-            task_key TEXT PRIMARY KEY, map TEXT NOT NULL, map_hash TEXT, scene TEXT NOT NULL,
+            task_key TEXT PRIMARY KEY, map TEXT NOT NULL, map_hash TEXT, map_stat TEXT,
+            scene TEXT NOT NULL,
             settings_key TEXT NOT NULL, settings_json TEXT NOT NULL,
             status TEXT NOT NULL CHECK (status IN ('done', 'failed')),
             "current" INTEGER NOT NULL DEFAULT 1, attempts INTEGER NOT NULL DEFAULT 1,
@@ -330,6 +336,13 @@ class SweepDatabase:
                 out.setdefault(r["map"], []).append((r["map_hash"], r["status"]))
         return out
 
+    def current(self, settings_key: str) -> dict[str, tuple[str, str | None]]:
+        """map -> ``(content hash, map_stat)`` of its current task under ``settings_key``
+        (what a resume compares with the map's files now)."""
+        return {r["map"]: (r["map_hash"], r["map_stat"]) for r in self._con.execute(
+            'SELECT map, map_hash, map_stat FROM tasks WHERE settings_key = ? AND '
+            '"current" = 1 AND map_hash IS NOT NULL', (settings_key,))}
+
     def attempts(self, task_key: str) -> int:
         """Failed attempts recorded for ``task_key`` (0 if none or done)."""
         r = self._con.execute("SELECT status, attempts FROM tasks WHERE task_key = ?",
@@ -353,6 +366,7 @@ class SweepDatabase:
         key = result.task_key
         env = result.environment
         values = {"task_key": key, "map": task.map, "map_hash": result.map_hash,
+                  "map_stat": result.map_stat,
                   "scene": task.scene, "settings_key": task.settings_key,
                   "settings_json": json.dumps(task.settings.to_json(), sort_keys=True),
                   "status": result.status, "current": 1, "attempts": attempts,
@@ -387,11 +401,22 @@ class SweepDatabase:
     def make_current(self, result: TaskResult, *, run_id: int | None = None,
                      counts: dict | None = None) -> None:
         """A skipped task's stored content is the map's current content again (a map
-        reverted to an earlier version); ``counts`` as for :meth:`record`."""
-        key = result.task_key
+        reverted to an earlier version, or touched: its new ``map_stat`` is stored);
+        ``counts`` as for :meth:`record`."""
+        self.make_current_many([result], run_id=run_id, counts=counts)
+
+    def make_current_many(self, results: list[TaskResult], *, run_id: int | None = None,
+                          counts: dict | None = None) -> None:
+        """:meth:`make_current` of many skipped tasks in one transaction (a resume decided
+        on the client); a task already current with the same ``map_stat`` is not
+        written."""
         with self.transaction() as con:
-            self._supersede(con, result.task.map, result.task.settings_key, key)
-            con.execute('UPDATE tasks SET "current" = 1 WHERE task_key = ?', (key,))
+            for result in results:
+                key = result.task_key
+                self._supersede(con, result.task.map, result.task.settings_key, key)
+                con.execute('UPDATE tasks SET "current" = 1, map_stat = COALESCE(?, map_stat) '
+                            'WHERE task_key = ? AND ("current" = 0 OR map_stat IS NOT ?)',
+                            (result.map_stat, key, result.map_stat))
             self._update_run(con, run_id, counts)
 
     @staticmethod

@@ -9,12 +9,21 @@ its spec and the shref version that computes it. A sweep identifies a task by th
 (with the map's path and the settings), so an edited map file is measured again and an
 unchanged one never is. Hashing happens on the worker that measures the map: the client
 never needs to read the maps.
+
+:func:`map_stat` is what a map's files look like without reading them: per file its
+resolved path, size and ``st_mtime_ns``. A sweep records it with each task, so that a
+resumed sweep recognises an unchanged map on the client from ``stat`` alone (the make
+and rsync rule: same path, size and mtime means same content) and hashes only the maps
+whose stat changed; the content hash stays the identity (a map touched but not edited is
+still the same map, recognised by its hash).
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
+import stat
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -23,7 +32,7 @@ from ..envmap.load import BUILTIN_PREFIX
 from ..envmap.read_cube import FACE_NAMINGS
 from ..errors import ShrefInputError
 
-__all__ = ["map_content_hash", "map_files", "display_names"]
+__all__ = ["map_content_hash", "map_files", "map_stat", "display_names"]
 
 _BLOCK = 1 << 20
 
@@ -42,14 +51,37 @@ def map_files(spec: str) -> list[Path]:
 
 
 def _file_sha256(path: Path) -> str:
+    """SHA-256 of a regular file; anything else (a FIFO, a device: reading it could block
+    or never end) is refused, and the file is opened non-blocking so that one swapped in
+    after the check cannot block either."""
     h = hashlib.sha256()
     try:
-        with open(path, "rb") as fh:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        with open(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise ShrefInputError("is not a regular file (a FIFO, device or socket); a "
+                                      "map is an image file", path)
             for block in iter(lambda: fh.read(_BLOCK), b""):
                 h.update(block)
     except OSError as exc:
         raise ShrefInputError(f"cannot read the map ({exc.strerror})", path) from None
     return h.hexdigest()
+
+
+def map_stat(spec: str) -> str | None:
+    """``[[resolved path, size, mtime_ns], ...]`` of a map's files as compact JSON, in face
+    order (module docstring); None for a built-in map (its hash costs no reading) or when
+    a file cannot be stat'ed (then only its hash can tell)."""
+    if spec.startswith(BUILTIN_PREFIX):
+        return None
+    try:
+        out = []
+        for path in map_files(spec):
+            st = os.stat(path)
+            out.append([os.path.realpath(path), st.st_size, st.st_mtime_ns])
+    except (OSError, ShrefInputError):
+        return None
+    return json.dumps(out, separators=(",", ":"))
 
 
 def map_content_hash(spec: str) -> str:

@@ -34,19 +34,26 @@ from os import PathLike
 from pathlib import Path
 
 from ..envmap.library import expand_maps
+from ..envmap.load import BUILTIN_PREFIX
 from ..errors import ShrefInputError
 from ..measure.settings import RunSettings
 from .database import SweepDatabase
-from .maps import map_content_hash, map_files
+from .maps import map_content_hash, map_files, map_stat
 from .progress import SweepProgress, format_duration
 from .scheduler import Executor, SchedulerSpec, open_executor, parse_scheduler
-from .task import SweepTask, TaskResult, settings_key
+from .task import SweepTask, TaskResult, TaskTimeout, settings_key
 
-__all__ = ["run_sweep", "plan_tasks", "SweepOutcome", "folder_lock", "check_sweep_folder",
-           "DEFAULT_RETRIES"]
+__all__ = ["run_sweep", "plan_tasks", "SweepOutcome", "SweepInterrupted", "folder_lock",
+           "check_sweep_folder", "check_task_timeout", "DEFAULT_RETRIES",
+           "DEFAULT_TASK_TIMEOUT"]
 
 #: Extra attempts after a failure that is not bad input (a dead worker, a transient error).
 DEFAULT_RETRIES = 2
+
+#: Seconds one task may execute on a Dask worker before it is failed and its worker
+#: restarted: one hour, about 50x the longest task measured at the default settings (a
+#: 16K map on the occlusion scene, docs/scaling.md), so that only a hang reaches it.
+DEFAULT_TASK_TIMEOUT = 3600.0
 
 _LOCK = ".sweep.lock"
 
@@ -78,6 +85,26 @@ class SweepOutcome:
     @property
     def exit_code(self) -> int:
         return 0 if self.failed == 0 else 1
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_sweep`, after the run was marked ``interrupted``;
+    ``outcome`` holds what this run stored (everything finished is committed)."""
+
+    def __init__(self, outcome: SweepOutcome):
+        super().__init__()
+        self.outcome = outcome
+
+
+def check_task_timeout(seconds: float | None) -> float | None:
+    """A per-task timeout: seconds > 0, or None (or 0) for none; anything else refused."""
+    if seconds is None or (not isinstance(seconds, bool) and seconds == 0):
+        return None
+    if (isinstance(seconds, bool) or not isinstance(seconds, (int, float))
+            or not 0 < seconds < float("inf")):
+        raise ShrefInputError(f"--task-timeout must be seconds > 0 (or 0 for none), "
+                              f"got {seconds!r}")
+    return float(seconds)
 
 
 def check_sweep_folder(directory: str | PathLike, *, force: bool = False) -> Path:
@@ -153,7 +180,10 @@ def _failure(task: SweepTask, exc: BaseException) -> TaskResult:
     the same task as the worker's own results do.
     """
     name = type(exc).__name__
-    if name == "KilledWorker":
+    kind = "timeout" if isinstance(exc, TaskTimeout) else "error"
+    if kind == "timeout":
+        text = str(exc)
+    elif name == "KilledWorker":
         text = ("KilledWorker: the worker process died while running this task (killed, or "
                 "out of memory: see docs/scaling.md for the memory a map needs)")
     else:
@@ -163,13 +193,15 @@ def _failure(task: SweepTask, exc: BaseException) -> TaskResult:
     except ShrefInputError:  # not readable here (a cluster's file system): unknown
         map_hash = None
     now = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
-    return TaskResult(task=task, status="failed", map_hash=map_hash, error=text,
-                      error_kind="error", started_utc=now, finished_utc=now)
+    return TaskResult(task=task, status="failed", map_hash=map_hash,
+                      map_stat=map_stat(task.map), error=text, error_kind=kind,
+                      started_utc=now, finished_utc=now)
 
 
 def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings],
               output_dir: str | PathLike, *, scheduler: str | SchedulerSpec = "local",
-              retries: int = DEFAULT_RETRIES, variant: str | None = None,
+              retries: int = DEFAULT_RETRIES,
+              task_timeout: float | None = DEFAULT_TASK_TIMEOUT, variant: str | None = None,
               drjit_threads: int | None = None, progress: bool = True,
               command: str | None = None, summary: bool = True,
               dashboard_address: str | None = ":8787", memory_limit: str | None = None,
@@ -191,7 +223,11 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
         ``local``, ``local:N``, ``tcp://HOST:PORT`` or ``serial``
         (:mod:`shref.sweep.scheduler`).
     retries
-        Extra attempts of a task that failed for a reason other than bad input.
+        Extra attempts of a task that failed for a reason other than bad input or a
+        timeout (a timed-out task is tried again by a later run, while it has retries).
+    task_timeout
+        Seconds a task may execute on a Dask worker; past them it fails (``timeout``)
+        and its worker is restarted. None: no limit. Not applied by ``serial``.
     variant, drjit_threads
         Mitsuba variant and Dr.Jit threads on the workers (None: the executor's rule).
     dashboard_address, memory_limit
@@ -211,9 +247,9 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
     ------
     ShrefInputError
         No maps, a path that does not exist, bad settings, a folder another sweep holds.
-    KeyboardInterrupt
-        After Ctrl-C, with everything finished so far committed (the run is marked
-        ``interrupted``).
+    SweepInterrupted
+        After Ctrl-C (a :class:`KeyboardInterrupt`), with everything finished so far
+        committed and the run marked ``interrupted``.
     """
     log = sys.stderr if log is None else log
     if isinstance(settings, RunSettings):
@@ -223,6 +259,7 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
         raise ShrefInputError("no settings (scenes) to sweep")
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
         raise ShrefInputError(f"retries must be a non-negative integer, got {retries!r}")
+    task_timeout = check_task_timeout(task_timeout)
     spec = parse_scheduler(scheduler) if isinstance(scheduler, str) else scheduler
     maps = expand_maps(maps)
     tasks = plan_tasks(maps, settings)
@@ -230,48 +267,56 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
     out = Path(output_dir)
     t_start = time.perf_counter()
     with folder_lock(out), SweepDatabase(out) as db:
-        known = {key: db.known(key, max_attempts=max_attempts)
-                 for key in {t.settings_key for t in tasks}}
-        tasks = [dataclasses.replace(t, known=tuple(known[t.settings_key].get(t.map, ())))
-                 for t in tasks]
-        sizes = {m: _map_bytes(m) for m in maps}
+        decided, to_run = _decide_on_client(tasks, db, max_attempts=max_attempts)
+        sizes = {t.map: _map_bytes(t.map) for t in to_run}
         # likely skips first (they clear at once), then the largest maps (the longest
         # tasks: started early, they do not leave the other workers idle at the end)
-        tasks.sort(key=lambda t: (bool(not t.known), -sizes[t.map]))
-        likely_new = sum(1 for t in tasks if not t.known)
-        with open_executor(spec, variant=variant, drjit_threads=drjit_threads,
-                           dashboard_address=dashboard_address,
-                           memory_limit=memory_limit) as executor:
+        to_run.sort(key=lambda t: (bool(not t.known), -sizes[t.map]))
+        likely_new = sum(1 for t in to_run if not t.known)
+        executor = (open_executor(spec, variant=variant, drjit_threads=drjit_threads,
+                                  dashboard_address=dashboard_address,
+                                  memory_limit=memory_limit, task_timeout=task_timeout)
+                    if to_run else None)  # nothing to measure: no cluster at all
+        with executor if executor is not None else contextlib.nullcontext():
             run_id = db.start_run(command=command or shlex.join(sys.argv),
                                   scheduler=str(spec), planned=len(tasks),
-                                  dashboard=executor.dashboard, workers=executor.workers)
-            outcome = SweepOutcome(directory=out, database=db.path, run_id=run_id,
-                                   scheduler=executor.description, dashboard=executor.dashboard,
-                                   planned=len(tasks))
+                                  dashboard=executor and executor.dashboard,
+                                  workers=executor and executor.workers)
+            outcome = SweepOutcome(
+                directory=out, database=db.path, run_id=run_id,
+                scheduler=executor.description if executor else "none (nothing to measure)",
+                dashboard=executor and executor.dashboard, planned=len(tasks))
             if progress:
+                where = (f"on {executor.description}" if executor else
+                         "all in the database already (map files unchanged), nothing to "
+                         "measure")
                 print(f"sweep: {len(tasks)} tasks ({len(maps)} maps × {len(settings)} "
-                      f"scene settings) on {executor.description}; database {db.path}",
-                      file=log, flush=True)
-                if executor.dashboard:
+                      f"scene settings) {where}; database {db.path}", file=log, flush=True)
+                if executor and executor.dashboard:
                     print(f"sweep: Dask dashboard {executor.dashboard}", file=log, flush=True)
-            bar = SweepProgress(len(tasks), to_measure=likely_new, workers=executor.workers,
-                                enabled=progress)
+            bar = SweepProgress(len(tasks), to_measure=likely_new,
+                                workers=executor.workers if executor else 0,
+                                enabled=progress and executor is not None)
             try:
-                executor.submit_all(tasks)
-                while executor.pending():
-                    for task, result in executor.wait(timeout=1.0):
-                        if isinstance(result, BaseException):
-                            result = _failure(task, result)
-                        _handle(result, db, executor, outcome, bar, run_id, max_attempts)
-                        if on_result is not None:
-                            on_result(result, executor)
-                    bar.update(running=executor.running())
+                for result in decided:
+                    _count_skip(result, db, outcome, bar)
+                db.make_current_many(decided, run_id=run_id, counts=_counts(outcome))
+                if executor is not None:
+                    executor.submit_all(to_run)
+                    while executor.pending():
+                        for task, result in executor.wait(timeout=1.0):
+                            if isinstance(result, BaseException):
+                                result = _failure(task, result)
+                            _handle(result, db, executor, outcome, bar, run_id, max_attempts)
+                            if on_result is not None:
+                                on_result(result, executor)
+                        bar.update(running=executor.running())
             except KeyboardInterrupt:
                 outcome.wall_s = time.perf_counter() - t_start
                 bar.close()
                 db.update_run(run_id, status="interrupted", finished_utc=_utc(),
                               wall_s=outcome.wall_s, **_counts(outcome))
-                raise
+                raise SweepInterrupted(outcome) from None
             finally:
                 bar.close()
         outcome.wall_s = time.perf_counter() - t_start
@@ -294,6 +339,55 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
     return outcome
 
 
+def _decide_on_client(tasks: list[SweepTask], db: SweepDatabase, *, max_attempts: int
+                      ) -> tuple[list[TaskResult], list[SweepTask]]:
+    """Split ``tasks`` into those the client decides from the database (``skipped``
+    results: their content is finished under their settings, as done or failed for good)
+    and those to run (``known`` filled).
+
+    A map is unchanged without reading it when its :func:`~shref.sweep.maps.map_stat`
+    equals the one recorded with its current task; a map whose stat changed but that has
+    a record under the settings is hashed here (only those: a touched but unedited map is
+    still the same content); a built-in map's hash costs nothing. A map the client cannot
+    read, and a map never recorded, go to the workers, which hash them.
+    """
+    keys = {t.settings_key for t in tasks}
+    known = {k: db.known(k, max_attempts=max_attempts) for k in keys}
+    current = {k: db.current(k) for k in keys}
+    stats: dict[str, str | None] = {}
+    hashes: dict[str, str | None] = {}
+
+    def content(spec: str) -> str | None:
+        if spec not in hashes:
+            try:
+                hashes[spec] = map_content_hash(spec)
+            except ShrefInputError:  # unreadable here: the worker will say why
+                hashes[spec] = None
+        return hashes[spec]
+
+    decided, to_run = [], []
+    for t in tasks:
+        final = dict(known[t.settings_key].get(t.map, ()))
+        if t.map not in stats:
+            stats[t.map] = map_stat(t.map)
+        stat = stats[t.map]
+        recorded = current[t.settings_key].get(t.map)
+        found = None
+        if final:
+            if t.map.startswith(BUILTIN_PREFIX):
+                found = content(t.map)
+            elif stat is not None and recorded is not None and recorded[1] == stat:
+                found = recorded[0]
+            else:
+                found = content(t.map)
+        if found is not None and found in final:
+            decided.append(TaskResult(task=t, status="skipped", map_hash=found, map_stat=stat,
+                                      previous=final[found]))
+        else:
+            to_run.append(dataclasses.replace(t, known=tuple(final.items())))
+    return decided, to_run
+
+
 def _map_bytes(spec: str) -> int:
     """Bytes of a map's files as the client sees them (0 where it cannot: built-ins, a
     cluster's file system); only orders the tasks."""
@@ -312,21 +406,27 @@ def _counts(o: SweepOutcome) -> dict:
             "retried": o.retried}
 
 
+def _count_skip(result: TaskResult, db: SweepDatabase, outcome: SweepOutcome,
+                bar: SweepProgress) -> None:
+    """Count a skipped task: done before, or failed for good before (still failed)."""
+    if result.previous == "done":
+        outcome.skipped += 1
+        bar.skipped += 1
+    else:  # unchanged content that failed for good before: still failed
+        outcome.failed += 1
+        bar.failed += 1
+        outcome.failures.append({"map": result.task.map, "scene": result.task.scene,
+                                 "error": "failed in an earlier run, content unchanged: "
+                                          + (db.error(result.task_key) or "?")})
+
+
 def _handle(result: TaskResult, db: SweepDatabase, executor: Executor, outcome: SweepOutcome,
             bar: SweepProgress, run_id: int, max_attempts: int) -> None:
     """Commit one result with the run's counts (one transaction); resubmit a failed
     attempt that has retries left."""
     task = result.task
     if result.status == "skipped":
-        if result.previous == "done":
-            outcome.skipped += 1
-            bar.skipped += 1
-        else:  # unchanged content that failed for good before: still failed
-            outcome.failed += 1
-            bar.failed += 1
-            outcome.failures.append({"map": task.map, "scene": task.scene,
-                                     "error": "failed in an earlier run, content unchanged: "
-                                              + (db.error(result.task_key) or "?")})
+        _count_skip(result, db, outcome, bar)
         db.make_current(result, run_id=run_id, counts=_counts(outcome))
     elif result.status == "done":
         attempts = db.attempts(result.task_key) + 1
@@ -335,7 +435,7 @@ def _handle(result: TaskResult, db: SweepDatabase, executor: Executor, outcome: 
         db.record(result, run_id=run_id, attempts=attempts, counts=_counts(outcome))
     else:
         attempts = db.attempts(result.task_key) + 1
-        retry = result.error_kind != "input" and attempts < max_attempts
+        retry = result.error_kind == "error" and attempts < max_attempts
         if retry:
             outcome.retried += 1
             bar.retried += 1

@@ -7,7 +7,9 @@
     (:func:`~shref.sweep.task.cpu_count`), one task at a time each, Dr.Jit with one thread
     per worker, so that the workers together use every core once and never oversubscribe.
 ``local:N``
-    The same with N worker processes; Dr.Jit gets ``cpus // N`` threads each.
+    The same with N worker processes; Dr.Jit gets ``cpus // N`` threads each. N is at
+    most :data:`MAX_WORKERS_PER_CPU` times the CPUs (more is refused: thousands of worker
+    processes of ~0.3 GiB each only thrash).
 ``tcp://HOST:PORT``
     Connect to a running Dask scheduler (``dask scheduler`` / ``dask worker``, see
     ``docs/sweep.md``): the same command runs on a cluster. Dr.Jit threads per worker are
@@ -18,7 +20,13 @@
 
 Every executor has the same small interface (:class:`Executor`): ``submit`` a
 :class:`~shref.sweep.task.SweepTask`, ``wait`` for finished ones, count ``running``
-ones, ``close``. Dask's own handling of a dead worker is narrowed for local clusters:
+ones, ``close``. The Dask executor asks its workers once a second which of its tasks
+they are executing and for how long (:func:`~shref.sweep.task.executing`): that is the
+``running`` count (never more than the workers' threads; tasks queued on a worker are
+not running), and a task executing longer than ``task_timeout`` is failed with a
+:class:`~shref.sweep.task.TaskTimeout` and its worker restarted (Dask cannot stop a
+thread; restarting the process is the only way to free it). Dask's own handling of a
+dead worker is narrowed for local clusters:
 ``allowed-failures = 0`` (a task whose worker dies is reported at once, as
 :class:`distributed.KilledWorker`, and the sweep's bounded retries decide: every attempt
 is then counted in the database) and ``worker-saturation = 1.0`` (a worker holds only the
@@ -34,10 +42,21 @@ import time
 from collections import Counter
 
 from ..errors import ShrefInputError
-from .task import SweepTask, TaskResult, cpu_count, run_task
+from .task import SweepTask, TaskResult, TaskTimeout, cpu_count, executing, run_task
 
 __all__ = ["SchedulerSpec", "parse_scheduler", "Executor", "SerialExecutor", "DaskExecutor",
-           "open_executor", "WORKER_ENVIRON"]
+           "open_executor", "check_memory_limit", "WORKER_ENVIRON", "MAX_WORKERS_PER_CPU",
+           "MIN_WORKER_MEMORY"]
+
+#: ``local:N`` allows N up to this many workers per CPU (:func:`~shref.sweep.task.cpu_count`):
+#: a few more workers than cores can hide I/O, thousands only thrash.
+MAX_WORKERS_PER_CPU = 4
+
+#: The smallest ``--memory-limit`` of a local worker (bytes): a worker holds ~0.3 GiB with
+#: Mitsuba loaded before its first task, and a task on a 1K map peaks at ~0.47 GiB
+#: (docs/scaling.md); Dask's nanny restarts a worker at 95 % of its limit, so below this
+#: no task can ever finish (the workers restart forever).
+MIN_WORKER_MEMORY = 512 * 2**20
 
 #: Environment of the worker processes of a local cluster: Dask's default less its
 #: ``MALLOC_TRIM_THRESHOLD_``, which turns off glibc's adaptive mmap threshold and makes
@@ -71,14 +90,40 @@ def parse_scheduler(text: str) -> SchedulerSpec:
         return SchedulerSpec("local")
     m = re.fullmatch(r"local:(\d+)", text)
     if m:
-        n = int(m.group(1))
-        if not 1 <= n <= 4096:
-            raise ShrefInputError(f"--scheduler local:N needs 1 <= N <= 4096, got {n}")
+        n, cpus = int(m.group(1)), cpu_count()
+        if not 1 <= n <= MAX_WORKERS_PER_CPU * cpus:
+            raise ShrefInputError(f"--scheduler local:{n}: N must be 1 to "
+                                  f"{MAX_WORKERS_PER_CPU * cpus} ({MAX_WORKERS_PER_CPU} worker "
+                                  f"processes per CPU, {cpus} CPUs here)")
         return SchedulerSpec("local", workers=n)
     if _TCP.match(text):
         return SchedulerSpec("address", address=text.rstrip("/"))
     raise ShrefInputError(f"--scheduler must be local, local:N, tcp://HOST:PORT or serial, "
                           f"got {text!r}")
+
+
+def check_memory_limit(memory_limit: str | None) -> str | None:
+    """A local worker's memory limit as Dask reads it (``12GiB``, a byte count, a fraction
+    of the machine, ``auto``; ``0`` none), refused when Dask cannot parse it or it is below
+    :data:`MIN_WORKER_MEMORY`; returns it unchanged."""
+    if memory_limit is None:
+        return None
+    import logging
+
+    from dask.utils import format_bytes
+    from distributed.worker_memory import parse_memory_limit
+
+    try:
+        limit = parse_memory_limit(memory_limit, 1, logger=logging.getLogger(__name__))
+    except (ValueError, TypeError) as exc:
+        raise ShrefInputError(f"--memory-limit {memory_limit!r} is not a memory size "
+                              f"({exc})") from None
+    if limit is not None and limit < MIN_WORKER_MEMORY:
+        raise ShrefInputError(
+            f"--memory-limit {memory_limit} ({format_bytes(limit)}) cannot hold one task: a "
+            f"worker needs at least {format_bytes(MIN_WORKER_MEMORY)} (about 0.45 GiB plus "
+            "85 bytes per texel of the map, docs/scaling.md)")
+    return memory_limit
 
 
 class Executor:
@@ -169,11 +214,17 @@ class DaskExecutor(Executor):
     memory_limit
         Memory of each local worker (``"12GiB"``; Dask's nanny restarts a worker that
         passes 95 % of it); default Dask's: the machine's memory / workers.
+    task_timeout
+        Seconds a task may execute before it is failed and its worker restarted (module
+        docstring); None: no limit.
     """
+
+    #: seconds between two polls of what the workers execute
+    POLL_S = 1.0
 
     def __init__(self, spec: SchedulerSpec, *, variant: str | None = None,
                  drjit_threads: int | None = None, dashboard_address: str | None = ":8787",
-                 memory_limit: str | None = None):
+                 memory_limit: str | None = None, task_timeout: float | None = None):
         import dask
         from distributed import Client, LocalCluster
 
@@ -181,8 +232,10 @@ class DaskExecutor(Executor):
         self._futures: dict = {}
         self._variant = variant
         self._threads = drjit_threads
-        self._processing_checked = 0.0
+        self._polled = 0.0
         self._running = 0
+        self._timeout = task_timeout
+        self._expired: list[tuple[object, TaskResult | BaseException]] = []
         try:
             if spec.kind == "local":
                 n = spec.workers or cpu_count()
@@ -265,13 +318,15 @@ class DaskExecutor(Executor):
     def wait(self, timeout: float) -> list[tuple[object, TaskResult | BaseException]]:
         from distributed import wait
 
+        self._poll()
+        out, self._expired = self._expired, []
         if not self._futures:
-            return []
+            return out
         try:
-            done, _ = wait(list(self._futures), timeout=timeout, return_when="FIRST_COMPLETED")
+            done, _ = wait(list(self._futures), timeout=0 if out else timeout,
+                           return_when="FIRST_COMPLETED")
         except TimeoutError:
-            return []
-        out = []
+            return out
         for future in done:
             task = self._futures.pop(future)
             try:
@@ -281,16 +336,42 @@ class DaskExecutor(Executor):
             future.release()
         return out
 
-    def running(self) -> int:
+    def _poll(self) -> None:
+        """Once per :attr:`POLL_S`: which of our tasks execute where, and for how long
+        (:func:`~shref.sweep.task.executing` on every worker); time out the overdue."""
         now = time.monotonic()
-        if now - self._processing_checked > 1.0:  # one scheduler round trip a second
-            self._processing_checked = now
-            ours = {f.key for f in self._futures}
-            try:
-                processing = self.client.processing()
-            except Exception:  # noqa: BLE001  (the count is cosmetic; never fail the sweep)
-                return self._running
-            self._running = sum(1 for keys in processing.values() for k in keys if k in ours)
+        if now - self._polled < self.POLL_S or not self._futures:
+            return
+        self._polled = now
+        by_key = {f.key: f for f in self._futures}
+        try:
+            ages = self.client.run(executing, on_error="ignore")
+        except Exception:  # noqa: BLE001  (a worker gone mid-poll: the next poll sees)
+            return
+        self._running = sum(1 for a in ages.values() for k in a if k in by_key)
+        if self._timeout is None:
+            return
+        overdue = [(by_key[k], worker, age) for worker, running in ages.items()
+                   for k, age in running.items() if k in by_key and age > self._timeout]
+        if not overdue:
+            return
+        tasks = {f.key: self._futures.pop(f) for f, _, _ in overdue}
+        self.client.cancel([f for f, _, _ in overdue], force=True)
+        restart = sorted({worker for _, worker, _ in overdue})
+        try:
+            status = self.client.restart_workers(restart, timeout=60, raise_for_error=False)
+        except Exception as exc:  # noqa: BLE001  (no nanny: the thread stays stuck)
+            status = {w: f"not restarted ({type(exc).__name__})" for w in restart}
+        for future, worker, age in overdue:
+            how = ("its worker was restarted" if status.get(worker) == "OK" else
+                   f"its worker could not be restarted: {status.get(worker)}")
+            self._expired.append((tasks[future.key], TaskTimeout(
+                f"timed out: the task ran {age:.0f} s, longer than --task-timeout "
+                f"{self._timeout:g} s ({how}); a later run tries it again")))
+        self._running = max(0, self._running - len(overdue))
+
+    def running(self) -> int:
+        """Tasks executing on a worker thread now (at the last poll)."""
         return self._running
 
     def pending(self) -> int:
@@ -312,8 +393,11 @@ class DaskExecutor(Executor):
 
 def open_executor(spec: SchedulerSpec | str, *, variant: str | None = None,
                   drjit_threads: int | None = None, dashboard_address: str | None = ":8787",
-                  memory_limit: str | None = None) -> Executor:
-    """The executor of ``spec`` (a :class:`SchedulerSpec` or its text)."""
+                  memory_limit: str | None = None,
+                  task_timeout: float | None = None) -> Executor:
+    """The executor of ``spec`` (a :class:`SchedulerSpec` or its text); ``task_timeout``
+    applies to Dask executors only (a task of ``serial`` runs in this process, where a
+    hang cannot be cut off)."""
     if isinstance(spec, str):
         spec = parse_scheduler(spec)
     if spec.kind == "serial":
@@ -321,4 +405,6 @@ def open_executor(spec: SchedulerSpec | str, *, variant: str | None = None,
             raise ShrefInputError("--memory-limit is for local Dask clusters, not serial")
         return SerialExecutor(variant=variant, drjit_threads=drjit_threads)
     return DaskExecutor(spec, variant=variant, drjit_threads=drjit_threads,
-                        dashboard_address=dashboard_address, memory_limit=memory_limit)
+                        dashboard_address=dashboard_address,
+                        memory_limit=check_memory_limit(memory_limit),
+                        task_timeout=task_timeout)

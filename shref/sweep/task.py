@@ -39,11 +39,26 @@ from datetime import datetime, timezone
 from .._version import __version__
 from ..errors import ShrefInputError
 from ..measure.settings import RunSettings
-from .maps import map_content_hash, map_files
+from .maps import map_content_hash, map_stat
 from .rows import floor_rows, measurement_rows
 
-__all__ = ["SweepTask", "TaskResult", "DECISION_FIELDS", "settings_key", "task_key",
-           "run_task", "scene_content_hash", "cpu_count"]
+__all__ = ["SweepTask", "TaskResult", "TaskTimeout", "DECISION_FIELDS", "settings_key",
+           "task_key", "run_task", "executing", "scene_content_hash", "cpu_count"]
+
+#: Dask key -> ``time.monotonic()`` at its start, of the tasks executing in this process
+#: now (a Dask worker): what the client's executor reads with ``Client.run(executing)``
+#: to count running tasks and to time them out.
+_EXECUTING: dict[str, float] = {}
+
+
+class TaskTimeout(Exception):
+    """A task ran past its sweep's ``--task-timeout`` (raised on the client)."""
+
+
+def executing() -> dict[str, float]:
+    """Dask key -> seconds it has been executing, of this worker process's sweep tasks."""
+    now = time.monotonic()
+    return {k: now - t for k, t in list(_EXECUTING.items())}
 
 #: RunSettings fields left out of the settings key: they change decisions, not the rows
 #: (``envmap`` is the map, identified by path and content hash instead)
@@ -133,11 +148,14 @@ class TaskResult:
     reference the settings' decisions judge against, ``auto`` resolved), ``skipped``
     (the content hash was in ``known``; ``previous`` says whether as done or failed) or
     ``failed`` (``error``, ``error_kind`` ``"input"`` or ``"error"``, ``traceback``).
+    ``map_stat`` is :func:`~shref.sweep.maps.map_stat` of the map taken before it was
+    hashed (what the next resume compares).
     """
 
     task: SweepTask
     status: str
     map_hash: str | None = None
+    map_stat: str | None = None
     rows: list = dataclasses.field(default_factory=list)
     floors: list = dataclasses.field(default_factory=list)
     timing: dict = dataclasses.field(default_factory=dict)
@@ -167,6 +185,16 @@ def _peak_rss_mib() -> float | None:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _dask_key() -> str | None:
+    """The Dask key of the task running in this thread (None outside Dask)."""
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().get_current_task())
+    except (ImportError, ValueError, KeyError):
+        return None
+
+
 def _dask_host() -> str | None:
     """The address host of the Dask worker running this task (None outside Dask)."""
     try:
@@ -175,19 +203,6 @@ def _dask_host() -> str | None:
         return get_worker().address.split("://")[-1].rsplit(":", 1)[0]
     except (ImportError, ValueError):
         return None
-
-
-def _file_state(spec: str) -> list[tuple]:
-    """(path, size, mtime) of the files a map reads: compared before and after measuring."""
-    out = []
-    for path in map_files(spec):
-        try:
-            st = path.stat()
-        except OSError:
-            out.append((str(path), None, None))
-        else:
-            out.append((str(path), st.st_size, st.st_mtime_ns))
-    return out
 
 
 def _configure(variant: str | None, drjit_threads: int | None,
@@ -236,16 +251,30 @@ def run_task(task: SweepTask, *, variant: str | None = None, drjit_threads: int 
         Worker host -> Dask threads on it: Dr.Jit gets ``cpus // threads`` so that
         concurrent tasks on one machine do not oversubscribe it.
 
-    Never raises for a failing measurement: the result says ``failed``.
+    Never raises for a failing measurement: the result says ``failed``. On a Dask worker
+    the task is listed in :func:`executing` while it runs.
     """
+    key = _dask_key()
+    if key is not None:
+        _EXECUTING[key] = time.monotonic()
+    try:
+        return _run(task, variant=variant, drjit_threads=drjit_threads,
+                    threads_by_host=threads_by_host)
+    finally:
+        if key is not None:
+            _EXECUTING.pop(key, None)
+
+
+def _run(task: SweepTask, *, variant: str | None, drjit_threads: int | None,
+         threads_by_host: dict | None) -> TaskResult:
     from ..measure.run import measure
 
     started = _utc()
     t0, cpu0 = time.perf_counter(), time.process_time()
     result = TaskResult(task=task, status="failed", started_utc=started)
     try:
-        before = _file_state(task.map)
-        result.map_hash = map_content_hash(task.map)
+        before = result.map_stat = map_stat(task.map)  # before hashing: a change after
+        result.map_hash = map_content_hash(task.map)    # it shows on the next resume
         t1 = time.perf_counter()
         result.timing["hash_s"] = t1 - t0
         previous = dict(task.known).get(result.map_hash)
@@ -254,7 +283,7 @@ def run_task(task: SweepTask, *, variant: str | None = None, drjit_threads: int 
         else:
             _configure(variant, drjit_threads, threads_by_host)
             m = measure(task.settings, progress=False)
-            if _file_state(task.map) != before:
+            if map_stat(task.map) != before:
                 raise RuntimeError("the map file changed while it was measured; measure it "
                                    "again")
             result.rows = measurement_rows(m)
