@@ -15,7 +15,9 @@ Schema (format :data:`FORMAT`; identifiers are quoted, ``order`` and ``window`` 
 SQL words):
 
 ``meta``
-    ``key``/``value`` pairs: format, creation time, the conventions of every number.
+    ``key``/``value`` pairs: format, creation time, the conventions of every number,
+    ``results_version`` (a counter raised by every transaction that changes what the
+    ``results`` view holds: a summary written at that version is still current).
 ``runs``
     One row per invocation: command, scheduler, dashboard, planned/computed/skipped/
     failed counts, status (``running``; ``finished``; ``interrupted``; a ``running`` row
@@ -396,6 +398,7 @@ class SweepDatabase:
                     f"INSERT INTO floors ({', '.join(floor_cols)}) VALUES "
                     f"({', '.join('?' * len(floor_cols))})",
                     [[key] + [f[c] for c in floor_cols[1:]] for f in result.floors])
+            self._bump(con)
             self._update_run(con, run_id, counts)
 
     def make_current(self, result: TaskResult, *, run_id: int | None = None,
@@ -411,12 +414,17 @@ class SweepDatabase:
         on the client); a task already current with the same ``map_stat`` is not
         written."""
         with self.transaction() as con:
+            changed = 0
             for result in results:
                 key = result.task_key
-                self._supersede(con, result.task.map, result.task.settings_key, key)
-                con.execute('UPDATE tasks SET "current" = 1, map_stat = COALESCE(?, map_stat) '
-                            'WHERE task_key = ? AND ("current" = 0 OR map_stat IS NOT ?)',
-                            (result.map_stat, key, result.map_stat))
+                changed += self._supersede(con, result.task.map, result.task.settings_key, key)
+                changed += con.execute('UPDATE tasks SET "current" = 1 WHERE task_key = ? AND '
+                                       '"current" = 0', (key,)).rowcount
+                if result.map_stat is not None:
+                    con.execute("UPDATE tasks SET map_stat = ? WHERE task_key = ? AND "
+                                "map_stat IS NOT ?", (result.map_stat, key, result.map_stat))
+            if changed:
+                self._bump(con)
             self._update_run(con, run_id, counts)
 
     @staticmethod
@@ -426,9 +434,21 @@ class SweepDatabase:
             con.execute(f"UPDATE runs SET {sets} WHERE run_id = ?", (*fields.values(), run_id))
 
     @staticmethod
-    def _supersede(con, map_spec: str, settings_key: str, key: str) -> None:
-        con.execute('UPDATE tasks SET "current" = 0 WHERE map = ? AND settings_key = ? '
-                    'AND task_key != ? AND "current" = 1', (map_spec, settings_key, key))
+    def _supersede(con, map_spec: str, settings_key: str, key: str) -> int:
+        return con.execute('UPDATE tasks SET "current" = 0 WHERE map = ? AND settings_key = ? '
+                           'AND task_key != ? AND "current" = 1',
+                           (map_spec, settings_key, key)).rowcount
+
+    @staticmethod
+    def _bump(con) -> None:
+        con.execute("INSERT INTO meta VALUES ('results_version', '1') ON CONFLICT (key) DO "
+                    "UPDATE SET value = CAST(value AS INTEGER) + 1")
+
+    def results_version(self) -> int:
+        """The ``meta`` counter of changes to the results (module docstring); 0 if none."""
+        row = self._con.execute("SELECT value FROM meta WHERE key = 'results_version'"
+                                ).fetchone()
+        return 0 if row is None else int(row[0])
 
     # --- reading ------------------------------------------------------------------------
 

@@ -237,7 +237,9 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
     command
         The command line to record (default ``sys.argv``).
     summary
-        Write ``summary.html`` and ``summary.md`` at the end (:mod:`shref.sweep.summary`).
+        Write ``summary.html`` and ``summary.md`` at the end (:mod:`shref.sweep.summary`),
+        unless nothing was stored since they were written
+        (:func:`~shref.sweep.summary.summary_is_current`).
     on_result
         Called with each result and the executor after it is committed (tests, tools).
     log
@@ -333,9 +335,14 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
             print(f"sweep: ... and {len(outcome.failures) - 20} more failures (see the "
                   "summary)", file=log)
     if summary:
-        from .summary import write_summary
+        from .summary import summary_is_current, write_summary
 
-        outcome.summary = write_summary(out, progress=progress)
+        if outcome.computed == 0 and outcome.retried == 0 and summary_is_current(out):
+            # nothing stored since the summary was written: it is the same summary
+            outcome.summary = {"html": out / "summary.html", "markdown": out / "summary.md",
+                               "json": out / "summary.json"}
+        else:
+            outcome.summary = write_summary(out, progress=progress)
     return outcome
 
 

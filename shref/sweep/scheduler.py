@@ -36,6 +36,7 @@ Dask's ``MALLOC_TRIM_THRESHOLD_`` (:data:`WORKER_ENVIRON`).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import re
 import time
@@ -255,6 +256,10 @@ class DaskExecutor(Executor):
                                                  dashboard_address=dashboard_address or ":0",
                                                  memory_limit=memory_limit or "auto", **off)
                 self.client = Client(self._cluster)
+                from ._worker_plugin import IgnoreInterrupts
+
+                # Ctrl-C is the client's to handle (shref.sweep._worker_plugin)
+                self.client.register_plugin(IgnoreInterrupts())
                 self.description = f"local Dask cluster, {n} worker processes"
             else:
                 if memory_limit is not None:
@@ -378,17 +383,34 @@ class DaskExecutor(Executor):
         return len(self._futures)
 
     def close(self) -> None:
+        """Cancel what is left and close; tasks left (Ctrl-C, an error) are cancelled with
+        Dask's logging quietened (its warnings about the cancelled tasks and the workers
+        stopped under them say nothing the sweep does not)."""
+        import logging
+
         futures = list(getattr(self, "_futures", {}))
+        quiet = logging.getLogger("distributed")
+        level = quiet.level
         client = getattr(self, "client", None)
-        if client is not None:
-            try:
-                if futures:
-                    client.cancel(futures, force=True)
-            finally:
-                client.close()
-        if self._cluster is not None:
-            self._cluster.close()
-            self._cluster = None
+        if futures:
+            quiet.setLevel(logging.CRITICAL)
+            if self._cluster is not None and client is not None:
+                from ._worker_plugin import quiet_logging
+
+                with contextlib.suppress(Exception):
+                    client.run(quiet_logging, on_error="ignore")
+        try:
+            if client is not None:
+                try:
+                    if futures:
+                        client.cancel(futures, force=True)
+                finally:
+                    client.close()
+            if self._cluster is not None:
+                self._cluster.close()
+                self._cluster = None
+        finally:
+            quiet.setLevel(level)
 
 
 def open_executor(spec: SchedulerSpec | str, *, variant: str | None = None,

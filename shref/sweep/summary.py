@@ -122,12 +122,16 @@ class LibrarySummary:
     runs: list[dict]
     tasks_done: int
     tasks_failed: int
+    #: :meth:`~shref.sweep.database.SweepDatabase.results_version` read: a sweep that
+    #: measured nothing keeps a summary of the same version (:func:`summary_is_current`)
+    results_version: int = 0
 
     def to_json(self) -> dict:
         """``summary.json``: per group the verdicts, shares handled and failures."""
         return {
             "format": SUMMARY_FORMAT, "database": str(self.database),
             "tasks": {"done": self.tasks_done, "failed": self.tasks_failed},
+            "results_version": self.results_version,
             "groups": [{
                 "settings_key": g.settings_key, "scene": g.scene, "settings": g.settings,
                 "metric": g.metric, "judged_by": g.judged_by, "tolerance": g.tolerance,
@@ -158,6 +162,7 @@ def library_summary(location: str | PathLike, *, metric: str | None = None,
     with SweepDatabase(location, readonly=True) as db:
         tasks = db.tasks()
         runs = db.runs()
+        results_version = db.results_version()
         names = display_names(t["map"] for t in tasks)
         by_key: dict[str, list[dict]] = {}
         for t in tasks:
@@ -167,6 +172,7 @@ def library_summary(location: str | PathLike, *, metric: str | None = None,
     failures = [f for g in groups for f in g.failures]
     groups.sort(key=lambda g: (g.scene, g.title))
     return LibrarySummary(database=Path(db.path), groups=groups, failures=failures, runs=runs,
+                          results_version=results_version,
                           tasks_done=sum(t["status"] == "done" for t in tasks),
                           tasks_failed=sum(t["status"] == "failed" for t in tasks))
 
@@ -267,6 +273,22 @@ def _group(db: SweepDatabase, key: str, tasks: list[dict], names: dict, metric, 
 
 #: what :func:`write_summary` writes into the sweep folder (none may be a symlink)
 SUMMARY_NAMES = ("summary.html", "summary.md", "summary.json", "summary_files")
+
+
+def summary_is_current(location: str | PathLike) -> bool:
+    """True when the folder's summary files all exist and its ``summary.json`` was written
+    from the database's current :meth:`~shref.sweep.database.SweepDatabase.results_version`
+    (nothing stored since; the summary's list of runs lacks only runs that changed
+    nothing)."""
+    folder = Path(location)
+    if not all((folder / n).exists() for n in SUMMARY_NAMES[:3]):
+        return False
+    try:
+        written = json.loads((folder / "summary.json").read_text()).get("results_version")
+    except (OSError, ValueError, AttributeError):
+        return False
+    with SweepDatabase(folder, readonly=True) as db:
+        return written is not None and written == db.results_version()
 
 
 def write_summary(location: str | PathLike, *, metric: str | None = None,
