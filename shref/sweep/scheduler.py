@@ -237,6 +237,7 @@ class DaskExecutor(Executor):
         self._running = 0
         self._timeout = task_timeout
         self._expired: list[tuple[object, TaskResult | BaseException]] = []
+        self._bystanders: set = set()  # keys of ours on a worker restarted for a timeout
         try:
             if spec.kind == "local":
                 n = spec.workers or cpu_count()
@@ -337,7 +338,11 @@ class DaskExecutor(Executor):
             try:
                 out.append((task, future.result()))
             except Exception as exc:  # noqa: BLE001  (a dead worker, a cancelled task)
-                out.append((task, exc))
+                if future.key in self._bystanders:  # lost to another task's timeout:
+                    self._bystanders.discard(future.key)  # again, no attempt counted
+                    self.submit(task)
+                else:
+                    out.append((task, exc))
             future.release()
         return out
 
@@ -361,18 +366,31 @@ class DaskExecutor(Executor):
         if not overdue:
             return
         tasks = {f.key: self._futures.pop(f) for f, _, _ in overdue}
-        self.client.cancel([f for f, _, _ in overdue], force=True)
         restart = sorted({worker for _, worker, _ in overdue})
-        try:
-            status = self.client.restart_workers(restart, timeout=60, raise_for_error=False)
-        except Exception as exc:  # noqa: BLE001  (no nanny: the thread stays stuck)
-            status = {w: f"not restarted ({type(exc).__name__})" for w in restart}
+        # the other tasks of ours on those workers (queued there, or running beside the
+        # overdue one) are lost with the restart through no fault of theirs: run again
+        # without counting an attempt (wait())
+        with contextlib.suppress(Exception):
+            processing = self.client.processing(workers=restart)
+            self._bystanders |= {k for keys in processing.values() for k in keys
+                                 if k in by_key and k not in tasks}
+        with _quiet():  # Dask's warnings about the cancel and the restart it asked for
+            from ._worker_plugin import quiet_logging
+
+            with contextlib.suppress(Exception):
+                self.client.run(quiet_logging, workers=restart, on_error="ignore")
+            self.client.cancel([f for f, _, _ in overdue], force=True)
+            try:
+                status = self.client.restart_workers(restart, timeout=60,
+                                                     raise_for_error=False)
+            except Exception as exc:  # noqa: BLE001  (no nanny: the thread stays stuck)
+                status = {w: f"not restarted ({type(exc).__name__})" for w in restart}
         for future, worker, age in overdue:
             how = ("its worker was restarted" if status.get(worker) == "OK" else
                    f"its worker could not be restarted: {status.get(worker)}")
             self._expired.append((tasks[future.key], TaskTimeout(
-                f"timed out: the task ran {age:.0f} s, longer than --task-timeout "
-                f"{self._timeout:g} s ({how}); a later run tries it again")))
+                f"timed out: the task ran {age:.1f} s, longer than --task-timeout "
+                f"{self._timeout:g} s ({how}; not retried in this run)")))
         self._running = max(0, self._running - len(overdue))
 
     def running(self) -> int:
@@ -386,20 +404,14 @@ class DaskExecutor(Executor):
         """Cancel what is left and close; tasks left (Ctrl-C, an error) are cancelled with
         Dask's logging quietened (its warnings about the cancelled tasks and the workers
         stopped under them say nothing the sweep does not)."""
-        import logging
-
         futures = list(getattr(self, "_futures", {}))
-        quiet = logging.getLogger("distributed")
-        level = quiet.level
         client = getattr(self, "client", None)
-        if futures:
-            quiet.setLevel(logging.CRITICAL)
-            if self._cluster is not None and client is not None:
-                from ._worker_plugin import quiet_logging
+        if futures and self._cluster is not None and client is not None:
+            from ._worker_plugin import quiet_logging
 
-                with contextlib.suppress(Exception):
-                    client.run(quiet_logging, on_error="ignore")
-        try:
+            with contextlib.suppress(Exception):
+                client.run(quiet_logging, on_error="ignore")
+        with _quiet() if futures else contextlib.nullcontext():
             if client is not None:
                 try:
                     if futures:
@@ -409,8 +421,21 @@ class DaskExecutor(Executor):
             if self._cluster is not None:
                 self._cluster.close()
                 self._cluster = None
-        finally:
-            quiet.setLevel(level)
+
+
+@contextlib.contextmanager
+def _quiet():
+    """Only critical messages from Dask's loggers in this process (its scheduler and
+    nannies, for a local cluster) while the sweep stops what it asked Dask to stop."""
+    import logging
+
+    log = logging.getLogger("distributed")
+    level = log.level
+    log.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
 
 
 def open_executor(spec: SchedulerSpec | str, *, variant: str | None = None,
