@@ -114,7 +114,7 @@ def test_running_counts_tasks_executing_not_queued(dask_cluster):
 
     base = tiny_settings(models=(), cache=False)
     key = settings_key(base)
-    seen = []
+    seen, assigned = [], []
     with open_executor(dask_cluster.scheduler_address) as ex:
         assert ex.workers == 2
         for m in lobe_maps(6):
@@ -125,8 +125,10 @@ def test_running_counts_tasks_executing_not_queued(dask_cluster):
             assert time.monotonic() < deadline
             results += ex.wait(timeout=0.2)
             seen.append(ex.running())
+            assigned.append(sum(map(len, ex.client.processing().values())))
     assert [r.status for _, r in results] == ["done"] * 6
     assert max(seen) <= 2 and max(seen) >= 1, seen
+    assert max(assigned) > 2, assigned  # what the old count counted: this case trips it
 
 
 def test_a_task_past_its_timeout_fails_and_the_sweep_goes_on(tmp_path, capsys):
