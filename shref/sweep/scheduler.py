@@ -394,8 +394,9 @@ class DaskExecutor(Executor):
         self._running = max(0, self._running - len(overdue))
 
     def running(self) -> int:
-        """Tasks executing on a worker thread now (at the last poll)."""
-        return self._running
+        """Tasks executing on a worker thread now (at the last poll; none once none is
+        pending)."""
+        return min(self._running, len(self._futures))
 
     def pending(self) -> int:
         return len(self._futures)
