@@ -19,9 +19,10 @@ SQL words):
     ``results_version`` (a counter raised by every transaction that changes what the
     ``results`` view holds: a summary written at that version is still current).
 ``runs``
-    One row per invocation: command, scheduler, dashboard, planned/computed/skipped/
-    failed counts, status (``running``; ``finished``; ``interrupted``; a ``running`` row
-    whose process died stays ``running``), wall time.
+    One row per invocation: command, scheduler, dashboard, workers (NULL when nothing
+    was left to measure and no cluster was started), planned/computed/skipped/failed
+    counts, status (``running``; ``finished``; ``interrupted``; a ``running`` row whose
+    process died stays ``running``), wall time.
 ``tasks``
     One row per (map path, map content hash, settings key) = :func:`~shref.sweep.task.task_key`:
     ``map_stat`` (the map files' resolved paths, sizes and ``st_mtime_ns`` as JSON,

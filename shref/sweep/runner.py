@@ -337,7 +337,7 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
     if summary:
         from .summary import summary_is_current, write_summary
 
-        if outcome.computed == 0 and outcome.retried == 0 and summary_is_current(out):
+        if not to_run and summary_is_current(out):
             # nothing stored since the summary was written: it is the same summary
             outcome.summary = {"html": out / "summary.html", "markdown": out / "summary.md",
                                "json": out / "summary.json"}
