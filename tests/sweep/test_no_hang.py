@@ -101,6 +101,15 @@ def test_limits_refused_up_front(tmp_path, capsys, argv, message):
     assert parse_scheduler(f"local:{cap}").workers == cap  # the documented allowance
     if argv[0] == "--scheduler":
         assert f"N must be 1 to {cap} (4 worker processes per CPU" in err
+    if argv[0] == "--task-timeout":
+        from shref.sweep.runner import check_task_timeout
+
+        assert check_task_timeout(0) is None and check_task_timeout(2) == 2.0  # 0: none
+    if argv[0] == "--memory-limit":
+        from shref.sweep.scheduler import MIN_WORKER_MEMORY, check_memory_limit
+
+        assert check_memory_limit(str(MIN_WORKER_MEMORY)) == str(MIN_WORKER_MEMORY)
+        assert check_memory_limit("0") == "0"  # Dask's "no limit"
 
 
 def test_running_counts_tasks_executing_not_queued(dask_cluster):
