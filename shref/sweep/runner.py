@@ -51,8 +51,9 @@ __all__ = ["run_sweep", "plan_tasks", "SweepOutcome", "SweepInterrupted", "folde
 DEFAULT_RETRIES = 2
 
 #: Seconds one task may execute on a Dask worker before it is failed and its worker
-#: restarted: one hour, about 50x the longest task measured at the default settings (a
-#: 16K map on the occlusion scene, docs/scaling.md), so that only a hang reaches it.
+#: restarted: one hour, 40-55x the longest tasks measured at the default settings (66.7 s
+#: for a 16K map on the sphere, 89 s for 1K on the occlusion scene, docs/scaling.md), so
+#: that only a hang reaches it.
 DEFAULT_TASK_TIMEOUT = 3600.0
 
 _LOCK = ".sweep.lock"
