@@ -141,13 +141,16 @@ def test_running_counts_tasks_executing_not_queued(dask_cluster):
 
 
 def test_a_task_past_its_timeout_fails_and_the_sweep_goes_on(tmp_path, capsys):
-    """Two tasks each far longer than ``--task-timeout 1`` (8192 spp): each is failed
-    with the reason after about a second, its worker restarted, the next one runs; not
-    retried in the run (a hang would cost the timeout again), counted as an attempt, so
-    a later run with ``--retries 0`` takes it as failed for good (without a cluster)."""
+    """Two tasks each far longer than ``--task-timeout 1`` (32768 spp on one Dr.Jit
+    thread: 67 M samples, several seconds on any CPU besides the worker's start-up): each
+    is failed with the reason after about a second, its worker restarted, the next one
+    runs; not retried in the run (a hang would cost the timeout again), counted as an
+    attempt, so a later run with ``--retries 0`` takes it as failed for good (without a
+    cluster)."""
     out = tmp_path / "s"
     argv = ["sweep", *lobe_maps(2), "-o", str(out), "--scheduler", "local:1",
-            "--dashboard-address", "none", "--no-summary", "--no-progress", "--spp", "8192",
+            "--dashboard-address", "none", "--no-summary", "--no-progress", "--spp", "32768",
+            "--drjit-threads", "1",
             "--resolution", "32x32", "--orders", "0-2", "--models", "none", "--occlusion",
             "none", "--task-timeout", "1"]
     t0 = time.monotonic()
@@ -165,7 +168,7 @@ def test_a_task_past_its_timeout_fails_and_the_sweep_goes_on(tmp_path, capsys):
         assert f"sweep: failed: sphere <- {t['map']}: timed out" in err
     run = db.runs()[-1]
     assert (run["status"], run["failed"], run["retried"]) == ("finished", 2, 0)
-    assert wall < 120, wall  # two restarts, not two 8192-spp renders
+    assert wall < 120, wall  # two restarts, not two 32768-spp renders
     assert main([*argv, "--retries", "0"]) == 1
     assert "failed in an earlier run, content unchanged: timed out" in capsys.readouterr().err
     assert SweepDatabase(out, readonly=True).runs()[-1]["workers"] is None  # no cluster
