@@ -245,22 +245,29 @@ class DaskExecutor(Executor):
                     self._threads = max(1, cpu_count() // n)
                 with dask.config.set({"distributed.scheduler.allowed-failures": 0,
                                       "distributed.scheduler.worker-saturation": 1.0,
-                                      "distributed.nanny.pre-spawn-environ": WORKER_ENVIRON}):
+                                      "distributed.nanny.pre-spawn-environ": WORKER_ENVIRON,
+                                      "distributed.worker.multiprocessing-method":
+                                          "forkserver"}):
                     # dashboard_address=None alone still serves the dashboard on :8787
                     # (distributed 2026.11: None means the default port); no dashboard
                     # takes dashboard=False, and ":0" keeps the scheduler's remaining HTTP
                     # routes (/health) off the fixed port
                     off = {} if dashboard_address is not None else {
                         "scheduler_kwargs": {"dashboard": False}}
-                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
-                                                 processes=True,
-                                                 dashboard_address=dashboard_address or ":0",
-                                                 memory_limit=memory_limit or "auto", **off)
-                self.client = Client(self._cluster)
-                from ._worker_plugin import IgnoreInterrupts
+                    from . import _interrupts
 
-                # Ctrl-C is the client's to handle (shref.sweep._worker_plugin)
-                self.client.register_plugin(IgnoreInterrupts())
+                    try:  # Ctrl-C is the client's to handle (shref.sweep._interrupts)
+                        with _interrupts.sigint_deferred():
+                            _interrupts.start_forkserver(WORKER_ENVIRON)
+                            self._cluster = LocalCluster(
+                                n_workers=n, threads_per_worker=1, processes=True,
+                                dashboard_address=dashboard_address or ":0",
+                                memory_limit=memory_limit or "auto", **off)
+                            self.client = Client(self._cluster)
+                            self.client.register_plugin(_interrupts.IgnoreInterrupts())
+                    except KeyboardInterrupt:  # pressed while the cluster started
+                        self.close()
+                        raise
                 self.description = f"local Dask cluster, {n} worker processes"
             else:
                 if memory_limit is not None:
@@ -375,7 +382,7 @@ class DaskExecutor(Executor):
             self._bystanders |= {k for keys in processing.values() for k in keys
                                  if k in by_key and k not in tasks}
         with _quiet():  # Dask's warnings about the cancel and the restart it asked for
-            from ._worker_plugin import quiet_logging
+            from ._interrupts import quiet_logging
 
             with contextlib.suppress(Exception):
                 self.client.run(quiet_logging, workers=restart, on_error="ignore")
@@ -408,7 +415,7 @@ class DaskExecutor(Executor):
         futures = list(getattr(self, "_futures", {}))
         client = getattr(self, "client", None)
         if futures and self._cluster is not None and client is not None:
-            from ._worker_plugin import quiet_logging
+            from ._interrupts import quiet_logging
 
             with contextlib.suppress(Exception):
                 client.run(quiet_logging, on_error="ignore")
