@@ -31,7 +31,8 @@ dead worker is narrowed for local clusters:
 :class:`distributed.KilledWorker`, and the sweep's bounded retries decide: every attempt
 is then counted in the database) and ``worker-saturation = 1.0`` (a worker holds only the
 task it runs, so a dying worker takes no queued task with it); its workers start without
-Dask's ``MALLOC_TRIM_THRESHOLD_`` (:data:`WORKER_ENVIRON`).
+Dask's ``MALLOC_TRIM_THRESHOLD_`` (:data:`WORKER_ENVIRON`), forked from a fork server
+that ignores SIGINT, so that a Ctrl-C is the client's alone (:mod:`shref.sweep._interrupts`).
 """
 
 from __future__ import annotations

@@ -267,3 +267,30 @@ def test_resume_of_an_unchanged_library_starts_no_cluster(tmp_path, capsys, monk
     for m in maps:
         s = os.stat(m)
         assert stats[str(m)] == [[os.path.realpath(m), s.st_size, s.st_mtime_ns]]
+
+
+def test_ctrl_c_while_a_local_cluster_starts_waits_for_it():
+    """The workers of a local cluster are forked from a fork server that ignores SIGINT
+    (a disposition ``exec`` keeps, unlike a handler or a blocked mask), so even a worker
+    still importing never takes a terminal's Ctrl-C; a Ctrl-C of the client while the
+    cluster starts is raised once it is up (closing it under workers still being forked
+    printed one traceback per worker)."""
+    import multiprocessing.forkserver
+
+    from shref.sweep._interrupts import sigint_deferred
+    from shref.sweep.scheduler import open_executor
+
+    with pytest.raises(KeyboardInterrupt):
+        with sigint_deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            reached = True  # the signal did not interrupt the block
+    assert reached
+    with open_executor("local:1", dashboard_address=None) as ex:
+        [(ignored, parent)] = ex.client.run(
+            lambda: (signal.getsignal(signal.SIGINT) == signal.SIG_IGN, os.getppid())
+        ).values()
+        server = multiprocessing.forkserver._forkserver._forkserver_pid
+        assert ignored and parent == server
+        with open(f"/proc/{server}/status") as fh:
+            mask = int(next(x for x in fh if x.startswith("SigIgn:")).split()[1], 16)
+        assert mask & (1 << (signal.SIGINT - 1))  # inherited by every fork, from birth
