@@ -17,8 +17,10 @@ close, so the workers need never see SIGINT:
 * :func:`sigint_deferred` holds a Ctrl-C of the client while the cluster starts and
   raises it once the cluster is up (closing a cluster whose workers are still being
   forked makes each of them fail with a traceback);
+  The executor keeps that method for its lifetime, so the workers the nannies restart
+  (a timeout, out of memory) are forked from it too;
 * :class:`IgnoreInterrupts`, a worker plugin, ignores SIGINT in workers started any other
-  way (a fork server that already ran, a worker the nanny restarts later by spawning);
+  way (a fork server this program had already started without SIGINT ignored);
   registered by name, it is set up again on every worker the cluster (re)starts;
 * :func:`quiet_logging` runs on the workers before a cluster is closed under tasks still
   running: their warnings about the tasks cancelled under them say nothing the sweep

@@ -50,6 +50,10 @@ __all__ = ["SchedulerSpec", "parse_scheduler", "Executor", "SerialExecutor", "Da
            "open_executor", "check_memory_limit", "WORKER_ENVIRON", "MAX_WORKERS_PER_CPU",
            "MIN_WORKER_MEMORY"]
 
+#: Times a task lost with a worker restarted for another task's timeout is run again
+#: without an attempt counted (after that its losses count as attempts)
+_RERUNS = 3
+
 #: ``local:N`` allows N up to this many workers per CPU (:func:`~shref.sweep.task.cpu_count`):
 #: a few more workers than cores can hide I/O, thousands only thrash.
 MAX_WORKERS_PER_CPU = 4
@@ -231,6 +235,7 @@ class DaskExecutor(Executor):
         from distributed import Client, LocalCluster
 
         self._cluster = None
+        self._config = None
         self._futures: dict = {}
         self._variant = variant
         self._threads = drjit_threads
@@ -238,17 +243,23 @@ class DaskExecutor(Executor):
         self._running = 0
         self._timeout = task_timeout
         self._expired: list[tuple[object, TaskResult | BaseException]] = []
-        self._bystanders: set = set()  # keys of ours on a worker restarted for a timeout
+        # tasks lost with a worker restarted for another task's timeout: their keys as
+        # seen on it, the workers restarted, and how often each task was run again
+        self._bystanders: set = set()
+        self._restarted: set = set()
+        self._reruns: Counter = Counter()
         try:
             if spec.kind == "local":
                 n = spec.workers or cpu_count()
                 if drjit_threads is None:
                     self._threads = max(1, cpu_count() // n)
+                # read by the nannies at every worker (re)start: set while this
+                # executor lives (close() restores Dask's)
+                self._config = dask.config.set({
+                    "distributed.nanny.pre-spawn-environ": WORKER_ENVIRON,
+                    "distributed.worker.multiprocessing-method": "forkserver"})
                 with dask.config.set({"distributed.scheduler.allowed-failures": 0,
-                                      "distributed.scheduler.worker-saturation": 1.0,
-                                      "distributed.nanny.pre-spawn-environ": WORKER_ENVIRON,
-                                      "distributed.worker.multiprocessing-method":
-                                          "forkserver"}):
+                                      "distributed.scheduler.worker-saturation": 1.0}):
                     # dashboard_address=None alone still serves the dashboard on :8787
                     # (distributed 2026.11: None means the default port); no dashboard
                     # takes dashboard=False, and ":0" keeps the scheduler's remaining HTTP
@@ -346,13 +357,27 @@ class DaskExecutor(Executor):
             try:
                 out.append((task, future.result()))
             except Exception as exc:  # noqa: BLE001  (a dead worker, a cancelled task)
-                if future.key in self._bystanders:  # lost to another task's timeout:
-                    self._bystanders.discard(future.key)  # again, no attempt counted
-                    self.submit(task)
+                if self._lost_to_a_restart(future.key, exc, task):
+                    self.submit(task)  # again, no attempt counted
                 else:
                     out.append((task, exc))
             future.release()
         return out
+
+    def _lost_to_a_restart(self, key, exc: BaseException, task: SweepTask) -> bool:
+        """True when ``exc`` is the task's loss with a worker restarted for another
+        task's timeout (seen on it then, or a KilledWorker naming it as the last worker:
+        a task assigned to it between the look and the restart); at most
+        :data:`_RERUNS` times a task, so that no loss repeats without end."""
+        last = getattr(getattr(exc, "last_worker", None), "address", None)
+        ours = key in self._bystanders or (type(exc).__name__ == "KilledWorker"
+                                           and last in self._restarted)
+        self._bystanders.discard(key)
+        ident = (task.map, task.settings_key)
+        if not ours or self._reruns[ident] >= _RERUNS:
+            return False
+        self._reruns[ident] += 1
+        return True
 
     def _poll(self) -> None:
         """Once per :attr:`POLL_S`: which of our tasks execute where, and for how long
@@ -375,6 +400,7 @@ class DaskExecutor(Executor):
             return
         tasks = {f.key: self._futures.pop(f) for f, _, _ in overdue}
         restart = sorted({worker for _, worker, _ in overdue})
+        self._restarted.update(restart)
         # the other tasks of ours on those workers (queued there, or running beside the
         # overdue one) are lost with the restart through no fault of theirs: run again
         # without counting an attempt (wait())
@@ -389,7 +415,7 @@ class DaskExecutor(Executor):
                 self.client.run(quiet_logging, workers=restart, on_error="ignore")
             self.client.cancel([f for f, _, _ in overdue], force=True)
             try:
-                status = self.client.restart_workers(restart, timeout=60,
+                status = self.client.restart_workers(restart, timeout=120,
                                                      raise_for_error=False)
             except Exception as exc:  # noqa: BLE001  (no nanny: the thread stays stuck)
                 status = {w: f"not restarted ({type(exc).__name__})" for w in restart}
@@ -430,6 +456,9 @@ class DaskExecutor(Executor):
             if self._cluster is not None:
                 self._cluster.close()
                 self._cluster = None
+            if self._config is not None:
+                self._config.__exit__(None, None, None)
+                self._config = None
 
 
 @contextlib.contextmanager
