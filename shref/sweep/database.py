@@ -15,13 +15,19 @@ Schema (format :data:`FORMAT`; identifiers are quoted, ``order`` and ``window`` 
 SQL words):
 
 ``meta``
-    ``key``/``value`` pairs: format, creation time, the conventions of every number.
+    ``key``/``value`` pairs: format, creation time, the conventions of every number,
+    ``results_version`` (a counter raised by every transaction that changes what the
+    ``results`` view holds: a summary written at that version is still current).
 ``runs``
-    One row per invocation: command, scheduler, dashboard, planned/computed/skipped/
-    failed counts, status (``running``; ``finished``; ``interrupted``; a ``running`` row
-    whose process died stays ``running``), wall time.
+    One row per invocation: command, scheduler, dashboard, workers (NULL when nothing
+    was left to measure and no cluster was started), planned/computed/skipped/failed
+    counts, status (``running``; ``finished``; ``interrupted``; a ``running`` row whose
+    process died stays ``running``), wall time.
 ``tasks``
     One row per (map path, map content hash, settings key) = :func:`~shref.sweep.task.task_key`:
+    ``map_stat`` (the map files' resolved paths, sizes and ``st_mtime_ns`` as JSON,
+    :func:`~shref.sweep.maps.map_stat`: a resume recognises an unchanged map by it without
+    hashing; NULL in databases made before it was recorded, which then hash once),
     ``status`` ``done`` or ``failed`` (with ``attempts``, ``error``, ``error_kind``,
     ``traceback``), ``current`` (1 for the latest content of each map path under each
     settings key; older content stays as history), the settings JSON, the reference
@@ -81,13 +87,14 @@ _ENVIRONMENT = {"host": "host", "worker": "worker", "pid": "pid", "peak_rss_mib"
                 "drjit_version": "drjit", "numpy_version": "numpy",
                 "python_version": "python", "variant": "variant",
                 "drjit_threads": "drjit_threads"}
-_TASK_COLUMNS = ("task_key", "map", "map_hash", "scene", "settings_key", "settings_json",
-                 "status", "current", "attempts", "error", "error_kind", "traceback", "run_id",
+_TASK_COLUMNS = ("task_key", "map", "map_hash", "map_stat", "scene", "settings_key",
+                 "settings_json", "status", "current", "attempts", "error", "error_kind",
+                 "traceback", "run_id",
                  "started_utc", "finished_utc", "decision_reference", "spent_spp",
                  "sampling_json", *_TIMING, *_ENVIRONMENT)
 #: columns added after the first release of the schema: added to older databases on open
 _ADDED = {"tasks": {**{c: "REAL" for c in _TIMING}, "decision_reference": "TEXT",
-                    "spent_spp": "INTEGER", "sampling_json": "TEXT"},
+                    "map_stat": "TEXT", "spent_spp": "INTEGER", "sampling_json": "TEXT"},
           "rows": {"vertex_floats": "INTEGER"}}
 
 
@@ -117,7 +124,8 @@ def _schema() -> list[str]:
             failed INTEGER DEFAULT 0, retried INTEGER DEFAULT 0, wall_s REAL, host TEXT,
             pid INTEGER)""",
         f"""CREATE TABLE IF NOT EXISTS tasks (
-            task_key TEXT PRIMARY KEY, map TEXT NOT NULL, map_hash TEXT, scene TEXT NOT NULL,
+            task_key TEXT PRIMARY KEY, map TEXT NOT NULL, map_hash TEXT, map_stat TEXT,
+            scene TEXT NOT NULL,
             settings_key TEXT NOT NULL, settings_json TEXT NOT NULL,
             status TEXT NOT NULL CHECK (status IN ('done', 'failed')),
             "current" INTEGER NOT NULL DEFAULT 1, attempts INTEGER NOT NULL DEFAULT 1,
@@ -334,6 +342,13 @@ class SweepDatabase:
                 out.setdefault(r["map"], []).append((r["map_hash"], r["status"]))
         return out
 
+    def current(self, settings_key: str) -> dict[str, tuple[str, str | None]]:
+        """map -> ``(content hash, map_stat)`` of its current task under ``settings_key``
+        (what a resume compares with the map's files now)."""
+        return {r["map"]: (r["map_hash"], r["map_stat"]) for r in self._con.execute(
+            'SELECT map, map_hash, map_stat FROM tasks WHERE settings_key = ? AND '
+            '"current" = 1 AND map_hash IS NOT NULL', (settings_key,))}
+
     def attempts(self, task_key: str) -> int:
         """Failed attempts recorded for ``task_key`` (0 if none or done)."""
         r = self._con.execute("SELECT status, attempts FROM tasks WHERE task_key = ?",
@@ -357,6 +372,7 @@ class SweepDatabase:
         key = result.task_key
         env = result.environment
         values = {"task_key": key, "map": task.map, "map_hash": result.map_hash,
+                  "map_stat": result.map_stat,
                   "scene": task.scene, "settings_key": task.settings_key,
                   "settings_json": json.dumps(task.settings.to_json(), sort_keys=True),
                   "status": result.status, "current": 1, "attempts": attempts,
@@ -389,16 +405,33 @@ class SweepDatabase:
                     f"INSERT INTO floors ({', '.join(floor_cols)}) VALUES "
                     f"({', '.join('?' * len(floor_cols))})",
                     [[key] + [f[c] for c in floor_cols[1:]] for f in result.floors])
+            self._bump(con)
             self._update_run(con, run_id, counts)
 
     def make_current(self, result: TaskResult, *, run_id: int | None = None,
                      counts: dict | None = None) -> None:
         """A skipped task's stored content is the map's current content again (a map
-        reverted to an earlier version); ``counts`` as for :meth:`record`."""
-        key = result.task_key
+        reverted to an earlier version, or touched: its new ``map_stat`` is stored);
+        ``counts`` as for :meth:`record`."""
+        self.make_current_many([result], run_id=run_id, counts=counts)
+
+    def make_current_many(self, results: list[TaskResult], *, run_id: int | None = None,
+                          counts: dict | None = None) -> None:
+        """:meth:`make_current` of many skipped tasks in one transaction (a resume decided
+        on the client); a task already current with the same ``map_stat`` is not
+        written."""
         with self.transaction() as con:
-            self._supersede(con, result.task.map, result.task.settings_key, key)
-            con.execute('UPDATE tasks SET "current" = 1 WHERE task_key = ?', (key,))
+            changed = 0
+            for result in results:
+                key = result.task_key
+                changed += self._supersede(con, result.task.map, result.task.settings_key, key)
+                changed += con.execute('UPDATE tasks SET "current" = 1 WHERE task_key = ? AND '
+                                       '"current" = 0', (key,)).rowcount
+                if result.map_stat is not None:
+                    con.execute("UPDATE tasks SET map_stat = ? WHERE task_key = ? AND "
+                                "map_stat IS NOT ?", (result.map_stat, key, result.map_stat))
+            if changed:
+                self._bump(con)
             self._update_run(con, run_id, counts)
 
     @staticmethod
@@ -408,9 +441,21 @@ class SweepDatabase:
             con.execute(f"UPDATE runs SET {sets} WHERE run_id = ?", (*fields.values(), run_id))
 
     @staticmethod
-    def _supersede(con, map_spec: str, settings_key: str, key: str) -> None:
-        con.execute('UPDATE tasks SET "current" = 0 WHERE map = ? AND settings_key = ? '
-                    'AND task_key != ? AND "current" = 1', (map_spec, settings_key, key))
+    def _supersede(con, map_spec: str, settings_key: str, key: str) -> int:
+        return con.execute('UPDATE tasks SET "current" = 0 WHERE map = ? AND settings_key = ? '
+                           'AND task_key != ? AND "current" = 1',
+                           (map_spec, settings_key, key)).rowcount
+
+    @staticmethod
+    def _bump(con) -> None:
+        con.execute("INSERT INTO meta VALUES ('results_version', '1') ON CONFLICT (key) DO "
+                    "UPDATE SET value = CAST(value AS INTEGER) + 1")
+
+    def results_version(self) -> int:
+        """The ``meta`` counter of changes to the results (module docstring); 0 if none."""
+        row = self._con.execute("SELECT value FROM meta WHERE key = 'results_version'"
+                                ).fetchone()
+        return 0 if row is None else int(row[0])
 
     # --- reading ------------------------------------------------------------------------
 
