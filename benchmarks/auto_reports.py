@@ -35,11 +35,11 @@ def _shared_data() -> Path:
     return Path(env) if env else Path(__file__).resolve().parents[2] / "shared" / "data"
 
 
-def _run(scene: str | None, envmap: str | None, out: Path) -> dict:
+def _run(scene: str | None, envmap: str | None, out: Path, extra: list[str]) -> dict:
     command = [sys.executable, "-m", "shref", "report"]
     if scene is not None:
         command += [scene, "--envmap", envmap]
-    command += ["--no-cache", "--no-progress", "--images", "none", "-o", str(out)]
+    command += ["--no-cache", "--no-progress", "--images", "none", "-o", str(out), *extra]
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
     proc = subprocess.run(command, capture_output=True, text=True)
@@ -70,7 +70,7 @@ def _run(scene: str | None, envmap: str | None, out: Path) -> dict:
 def _markdown(doc: dict) -> str:
     lines = [f"# shref report at the defaults (--spp auto, cv) on the shared 1K maps", "",
              f"{doc['started_utc']}, {doc['cpu']}, {doc['cores']} cores; target: decided "
-             f"within {TARGET_S:.0f} s each", "",
+             f"within {TARGET_S:.0f} s each; extra options: {' '.join(doc['command_extra']) or 'none'}", "",
              "| scene | map | wall s | decided | spp (rounds) | stopped | render s | "
              "occlusion s | metrics s | answer (1/2/5/10 %) |", "|" + "---|" * 10]
     for r in doc["reports"]:
@@ -96,6 +96,10 @@ def main() -> int:
     p.add_argument("--scenes", default=",".join(SCENES))
     p.add_argument("--maps", default=None, help="comma list of map files (default: the "
                    "*_1k.hdr maps of ../shared/data)")
+    p.add_argument("--scene-maps", default=None, help="scene=map1,map2;scene=... : other "
+                   "maps for some scenes (names in ../shared/data)")
+    p.add_argument("--time-budget", type=float, default=None,
+                   help="pass --time-budget to every report (default: none)")
     args = p.parse_args()
     maps = args.maps.split(",") if args.maps else [
         str(m) for m in sorted(_shared_data().glob("*_1k.hdr"))]
@@ -105,14 +109,22 @@ def main() -> int:
     started = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     reports = []
     with tempfile.TemporaryDirectory(prefix="shref-auto-") as tmp:
-        jobs = [(None, None)] + [(s, m) for s in args.scenes.split(",") for m in maps]
+        chosen = {}
+        for item in (args.scene_maps or "").split(";"):
+            if "=" in item:
+                scene, names = item.split("=", 1)
+                chosen[scene] = [str(_shared_data() / n) for n in names.split(",")]
+        jobs = [(None, None)] + [(s, m) for s in args.scenes.split(",")
+                                 for m in chosen.get(s, maps)]
+        extra = [] if args.time_budget is None else ["--time-budget", f"{args.time_budget:g}"]
         for i, (scene, envmap) in enumerate(jobs):
-            row = _run(scene, envmap, Path(tmp) / f"r{i}")
+            row = _run(scene, envmap, Path(tmp) / f"r{i}", extra)
             print(json.dumps(row), flush=True)
             reports.append(row)
     ok = [r for r in reports if r["exit"] == 0]
     walls = sorted(r["wall_s"] for r in reports)
     doc = {"script": "benchmarks/auto_reports.py", "started_utc": started,
+           "command_extra": extra,
            "cpu": next((line.split(":", 1)[1].strip() for line in
                         Path("/proc/cpuinfo").read_text().splitlines()
                         if line.startswith("model name")), "?"),

@@ -6,7 +6,8 @@ For each lat-long size (1024×512 ... 16384×8192) a synthetic map (a smooth sky
 small sun and texel noise, so that it neither compresses to nothing nor is band-limited)
 is written as an OpenEXR file (float32 RGB, ZIP), then measured by one sweep task
 (:func:`shref.sweep.task.run_task`: hash, read, project, render, measure) at shref
-sweep's default settings (``--scene``, default sphere; 256 spp × 2 seeds, 256×256, SH
+sweep's default settings (``--scene``, default sphere; ``--spp auto`` with the ``cv``
+estimator, the spp each task spent recorded, 256×256, SH
 orders 0–8, the default lighting models, ``--occlusion auto``: the occlusion treatments
 where the render shows occlusion, none on the convex sphere; render cache off) in a
 **fresh process** with one Dr.Jit thread, as one worker of ``--scheduler local`` runs
@@ -44,7 +45,7 @@ t0 = time.perf_counter()
 r = run_task(SweepTask(settings=s, settings_key=settings_key(s)), drjit_threads=1)
 wall = time.perf_counter() - t0
 print(json.dumps({"status": r.status, "error": r.error, "timing": r.timing, "wall_s": wall,
-                  "rows": len(r.rows),
+                  "rows": len(r.rows), "sampling": r.sampling,
                   "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
@@ -107,7 +108,9 @@ def main() -> int:
                          **{k: r["timing"].get(k) for k in
                             ("hash_s", "project_s", "render_s", "metrics_s", "task_s",
                              "cpu_s")},
-                         "peak_rss_mib": r["peak_rss_mib"], "load_average": load})
+                         "peak_rss_mib": r["peak_rss_mib"], "load_average": load,
+                         "spent_spp": (r.get("sampling") or {}).get("spp"),
+                         "sampling": r.get("sampling")})
             path.unlink()
             print(json.dumps(rows[-1]), flush=True)
     out = Path(args.output)
@@ -115,13 +118,13 @@ def main() -> int:
     doc = {"script": "benchmarks/sweep_task_cost.py", "variant": "llvm_ad_rgb",
            "drjit_threads": 1, "cpu": os.cpu_count(),
            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-           "settings": f"{args.scene}, 256 spp x 2 seeds, 256x256, orders 0-8, occlusion auto, "
-                       "cache off",
+           "settings": f"{args.scene}, spp auto (cv estimator; spent spp per row), 256x256, "
+                       "orders 0-8, occlusion auto, cache off",
            "rows": rows}
     stem = "task_cost" if args.scene == "sphere" else f"task_cost_{args.scene}"
     (out / f"{stem}.json").write_text(json.dumps(doc, indent=1) + "\n")
-    cols = ["map", "file_mib", "hash_s", "project_s", "render_s", "metrics_s", "task_s",
-            "cpu_s", "peak_rss_mib", "load_average"]
+    cols = ["map", "file_mib", "spent_spp", "hash_s", "project_s", "render_s", "metrics_s",
+            "task_s", "cpu_s", "peak_rss_mib", "load_average"]
     lines = [f"# One sweep task by map size ({doc['started_utc']}, {doc['settings']}, "
              "Dr.Jit 1 thread, fresh process)", "", "| " + " | ".join(cols) + " |",
              "|" + "---|" * len(cols)]

@@ -377,6 +377,7 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
                               gi=gi if settings.wants_gi else None,
                               estimator=settings.estimator)
     render_s = time.perf_counter() - t1
+    round_render_s, round_start, added = render_s, t1, spp
     rounds: list[dict] = []
     while True:
         m = _measure_render(settings, rendered, render, projection, gi, progress=progress,
@@ -386,8 +387,13 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
             m.sampling = sampling_record(settings, m.render)
             return m
         pending = pending_decisions(m) if decisions is None else decisions(m)
+        now = time.perf_counter()
         rounds.append({"spp": int(m.render.metadata["spp"]), "open": len(pending),
-                       "elapsed_s": round(time.perf_counter() - t0, 3)})
+                       "elapsed_s": round(now - t0, 3), "added_spp": added,
+                       # this round's cost: what grows with its samples, and the rest
+                       "sampling_s": round(round_render_s + m.timing.get("occlusion_s", 0.0),
+                                           3),
+                       "round_s": round(now - round_start, 3)})
         more, stopped = next_round(m, pending, rounds=rounds,
                                    elapsed=time.perf_counter() - t0)
         if more is None:
@@ -401,12 +407,13 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
             m.timing["render_s"] += time.perf_counter() - t2
             m.complete(full)
             return m
-        t2 = time.perf_counter()
+        t2 = round_start = time.perf_counter()
         render = extend_reference(m.render, rendered, more, cache=settings.cache,
                                   progress=progress)
         if settings.wants_gi:
             render = attach_gi(render, rendered, gi, cache=settings.cache, progress=progress)
-        render_s += time.perf_counter() - t2
+        round_render_s, added = time.perf_counter() - t2, more
+        render_s += round_render_s
 
 
 def _measure_render(settings: RunSettings, rendered: RenderedMap, render: ReferenceRender,

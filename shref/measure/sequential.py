@@ -89,12 +89,13 @@ def next_round(measurement, pending: list[dict], *, rounds: list[dict],
     if target <= spp:
         return None, "max-spp"
     if settings.time_budget is not None:
-        # this run's speed: rendering seconds per spp so far, and the mean seconds of
-        # measuring (projection aside) per round
-        render_s = measurement.timing.get("render_s", 0.0)
-        measure_s = max(0.0, elapsed - render_s - measurement.timing.get("project_s", 0.0))
-        predicted = render_s / spp * (target - spp) + measure_s / len(rounds)
-        if elapsed + predicted > settings.time_budget:
+        # this run's speed, from its last round: the seconds that grow with the samples
+        # (the render and the occlusion pass of the new samples) per spp, and the rest
+        # (measuring every prediction) once per round
+        last = rounds[-1]
+        per_spp = last["sampling_s"] / max(1, last["added_spp"])
+        fixed = max(0.0, last["round_s"] - last["sampling_s"])
+        if elapsed + per_spp * (target - spp) + fixed > settings.time_budget:
             return None, "time-budget"
     return target - spp, "more samples"
 

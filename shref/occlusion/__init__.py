@@ -105,6 +105,19 @@ def _pass_key(render, *, order: int, bounces: int, shadowed: bool, albedo: float
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
+#: pass key -> the occlusion pass of one sampling round, for the rounds of the sequential
+#: run in progress (a few entries: a run re-reads its earlier rounds each round, also
+#: with the render cache off)
+_ROUNDS: dict[str, TransferData] = {}
+_ROUNDS_KEPT = 4  # up to ~170 MB each at 256² with order-8 interreflected transfer
+
+
+def _remember(key: str, data: TransferData) -> None:
+    _ROUNDS[key] = data
+    while len(_ROUNDS) > _ROUNDS_KEPT:
+        _ROUNDS.pop(next(iter(_ROUNDS)))
+
+
 class _RoundView:
     """A render's metadata restricted to one sampling round (all the pass reads)."""
 
@@ -149,7 +162,9 @@ def occlusion_pass(render, treatments, *, order: int, bounces: int = 0,
         part = _RoundView(part_meta)
         key = _pass_key(part, order=order, bounces=bounces, shadowed=shadowed, albedo=albedo)
         store = RenderCache() if cache else None
-        data = store.get(key, loader=TransferData.load) if cache else None
+        data = _ROUNDS.get(key)  # a sequential run's earlier rounds, cache or not
+        if data is None and cache:
+            data = store.get(key, loader=TransferData.load)
         if data is None:
             data = render_transfer(part, order=order, bounces=bounces, shadowed=shadowed,
                                    albedo=albedo, progress=progress)
@@ -159,6 +174,7 @@ def occlusion_pass(render, treatments, *, order: int, bounces: int = 0,
                 except OSError as exc:
                     print(f"shref: could not store the occlusion pass in the cache "
                           f"{store.root}: {exc}", file=sys.stderr)
+        _remember(key, data)
         parts.append(data)
     data = parts[0] if len(parts) == 1 else _merge_rounds(parts)
     return data

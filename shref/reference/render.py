@@ -284,6 +284,10 @@ def extend_reference(render: ReferenceRender, envmap: RenderedMap | EnvMap, spp:
     return merged
 
 
+#: render key -> the GI render of one sampling round of the sequential run in progress
+_GI_ROUNDS: dict[str, GIRender] = {}
+
+
 def _merge_gi(parts: list[GIRender]) -> GIRender:
     """One GI render of the rounds ``parts`` (spp-weighted means, pooled variances)."""
     spps = [int(p.metadata["spp"]) for p in parts]
@@ -467,18 +471,21 @@ def _attach_gi(render: ReferenceRender, path: Path, rendered: RenderedMap, gi: G
     meta = render.metadata
     parts = []
     for part_meta in round_metadata(meta):  # one part per sampling round, each cached
-        key = store = entry = None
-        if cache:
-            store = RenderCache()
-            key = render_key(path, rendered, basis_order=-1, spp=part_meta["spp"],
-                             resolution=meta["resolution"], seed=meta["seed"],
-                             variant=variant,
-                             extra={**gi.to_json(), "passes": part_meta["passes_spp"]})
+        store = RenderCache() if cache else None
+        key = render_key(path, rendered, basis_order=-1, spp=part_meta["spp"],
+                         resolution=meta["resolution"], seed=meta["seed"], variant=variant,
+                         extra={**gi.to_json(), "passes": part_meta["passes_spp"],
+                                "seeds": part_meta["seeds"]})
+        entry = _GI_ROUNDS.get(key)  # a sequential run's earlier rounds, cache or not
+        if entry is None and cache:
             entry = store.get(key, loader=GIRender.load)
         if entry is None:
             entry = _render_gi(path, rendered, gi, part_meta, progress=progress)
             if cache:
                 _store(store, key, entry)
+        _GI_ROUNDS[key] = entry
+        while len(_GI_ROUNDS) > 8:
+            _GI_ROUNDS.pop(next(iter(_GI_ROUNDS)))
         parts.append(entry)
     entry = parts[0] if len(parts) == 1 else _merge_gi(parts)
     if entry.gi.shape[1:3] != render.mask.shape or not (
