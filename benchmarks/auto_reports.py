@@ -68,9 +68,10 @@ def _run(scene: str | None, envmap: str | None, out: Path, extra: list[str]) -> 
 
 
 def _markdown(doc: dict) -> str:
-    lines = [f"# shref report at the defaults (--spp auto, cv) on the shared 1K maps", "",
+    extra = " ".join(doc["command_extra"]) or "none"
+    lines = ["# shref report at the defaults (--spp auto, cv) on the shared 1K maps", "",
              f"{doc['started_utc']}, {doc['cpu']}, {doc['cores']} cores; target: decided "
-             f"within {TARGET_S:.0f} s each; extra options: {' '.join(doc['command_extra']) or 'none'}", "",
+             f"within {TARGET_S:.0f} s each; extra options: {extra}", "",
              "| scene | map | wall s | decided | spp (rounds) | stopped | render s | "
              "occlusion s | metrics s | answer (1/2/5/10 %) |", "|" + "---|" * 10]
     for r in doc["reports"]:
