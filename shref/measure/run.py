@@ -393,6 +393,7 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
                        # this round's cost: what grows with its samples, and the rest
                        "sampling_s": round(round_render_s + m.timing.get("occlusion_s", 0.0),
                                            3),
+                       "warm_s_per_spp": _warm_seconds_per_spp(m, added),
                        "round_s": round(now - round_start, 3)})
         more, stopped = next_round(m, pending, rounds=rounds,
                                    elapsed=time.perf_counter() - t0)
@@ -414,6 +415,20 @@ def measure(settings: RunSettings, *, envmap: EnvMap | RenderedMap | None = None
             render = attach_gi(render, rendered, gi, cache=settings.cache, progress=progress)
         round_render_s, added = time.perf_counter() - t2, more
         render_s += round_render_s
+
+
+def _warm_seconds_per_spp(m: Measurement, added: int) -> float | None:
+    """Seconds per spp of this round's new samples with warm kernels: the second of the
+    two renders (the first compiles) of the reference and of the occlusion pass, each
+    doubled, over the spp they rendered; None when a part does not say."""
+    if m.render.gi is not None:  # the GI reference's renders are not timed apart
+        return None
+    parts = [m.render.metadata.get("run_seconds")]
+    if m.transfer is not None:
+        parts.append(m.transfer.metadata.get("run_seconds"))
+    if any(not p or len(p) != 2 for p in parts):
+        return None
+    return round(sum(2.0 * p[1] for p in parts) / max(1, added), 5)
 
 
 def _measure_render(settings: RunSettings, rendered: RenderedMap, render: ReferenceRender,

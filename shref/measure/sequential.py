@@ -92,8 +92,10 @@ def next_round(measurement, pending: list[dict], *, rounds: list[dict],
         # this run's speed, from its last round: the seconds that grow with the samples
         # (the render and the occlusion pass of the new samples) per spp, and the rest
         # (measuring every prediction) once per round
+        # (the warm renders' rate when known: a first round's sampling time is mostly
+        # compiling kernels and loading the scene, which the next round does not repeat)
         last = rounds[-1]
-        per_spp = last["sampling_s"] / max(1, last["added_spp"])
+        per_spp = last.get("warm_s_per_spp") or last["sampling_s"] / max(1, last["added_spp"])
         fixed = max(0.0, last["round_s"] - last["sampling_s"])
         if elapsed + per_spp * (target - spp) + fixed > settings.time_budget:
             return None, "time-budget"

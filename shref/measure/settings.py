@@ -43,9 +43,9 @@ ENVMAP_OPTIONS = ("layout", "frame", "rotate", "colour_space", "rows", "nonfinit
 
 #: Most samples per pixel (per render) ``spp="auto"`` spends unless told otherwise: 4x the
 #: fixed default of earlier releases (256). ``cv`` decides a convex scene at 16; on an
-#: occluded scene the occlusion pass of the treatments costs about 7x the reference per
-#: spp (1.4 s per spp at 256², order-8 and interreflected transfer, 2 cores), so 1024 is
-#: about 25 minutes there at worst: a bound a user waits for, not one that hides an hour.
+#: occluded scene the reference and the treatments' occlusion pass cost about 0.3 s per
+#: spp at 256² (measured, 2 cores: order-8 and interreflected transfer), so 1024 is a few
+#: minutes there at worst: a bound a user waits for, not one that hides an hour.
 DEFAULT_MAX_SPP = 1024
 
 #: Largest render side accepted (Mitsuba films beyond this are refused before rendering).

@@ -131,7 +131,8 @@ def _merge_rounds(parts: list[TransferData]) -> TransferData:
     meta = {**parts[0].metadata,
             "passes_spp": [n for p in parts for n in p.metadata["passes_spp"]],
             "seeds": [[x for p in parts for x in p.metadata["seeds"][run]] for run in (0, 1)],
-            "render_seconds": round(sum(p.metadata["render_seconds"] for p in parts), 4)}
+            "render_seconds": round(sum(p.metadata["render_seconds"] for p in parts), 4),
+            "run_seconds": parts[-1].metadata.get("run_seconds")}  # of the latest round
     return TransferData(**{name: spp_weighted([getattr(p, name) for p in parts], spps)
                            for name in ("alpha", "normal", "ao", "bent_occluded", "transfer",
                                         "transfer_interreflected")}, metadata=meta)

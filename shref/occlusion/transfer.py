@@ -373,7 +373,9 @@ def render_transfer(render: ReferenceRender, *, order: int = -1, bounces: int = 
     runs = []
     with tqdm(total=2 * len(passes), desc="occlusion pass", unit="pass", file=sys.stderr,
               disable=not progress or not sys.stderr.isatty(), leave=False) as bar:
+        run_seconds = []
         for run in (0, 1):
+            t_run = time.perf_counter()
             total = None
             for index, spp in enumerate(passes):
                 image = np.asarray(mi.render(scene, integrator=integrator, spp=spp,
@@ -382,6 +384,7 @@ def render_transfer(render: ReferenceRender, *, order: int = -1, bounces: int = 
                 total = part if total is None else total + part
                 bar.update(1)
             runs.append(total / sum(passes) if len(passes) > 1 else total)
+            run_seconds.append(round(time.perf_counter() - t_run, 4))
     seconds = time.perf_counter() - start
     if runs[0].shape[-1] != len(names):
         raise RuntimeError(f"occlusion pass returned {runs[0].shape[-1]} channels, not "
@@ -403,5 +406,6 @@ def render_transfer(render: ReferenceRender, *, order: int = -1, bounces: int = 
         transfer_interreflected=inter,
         metadata={"order": order, "bounces": bounces, "shadowed": bool(shadowed and order >= 0),
                   "albedo": albedo, "seeds": seeds, "passes_spp": passes,
-                  "render_seconds": round(seconds, 4), "integrator": OCCLUSION_INTEGRATOR,
+                  "render_seconds": round(seconds, 4), "run_seconds": run_seconds,
+                  "integrator": OCCLUSION_INTEGRATOR,
                   "skipped_dimensions": list(REFERENCE_DIMENSIONS)})

@@ -363,6 +363,7 @@ def _merge(a: ReferenceRender, b: ReferenceRender, rounds: list[int]) -> Referen
                                                 strict=True)],
         "render_seconds": round(a.metadata["render_seconds"] + b.metadata["render_seconds"],
                                 4),
+        "run_seconds": b.metadata.get("run_seconds"),  # of the latest round
     })
     meta.pop("gi", None)
     return ReferenceRender(
@@ -562,9 +563,12 @@ def _render_moments(scene, path: Path, rendered: RenderedMap, *, basis_order: in
     with tqdm(total=2 * len(passes), desc=f"render {path.name} {spp} spp x 2", unit="pass",
               file=sys.stderr, disable=not progress or not sys.stderr.isatty(),
               leave=False) as bar:
+        run_seconds = []
         for run in (0, 1):
+            t_run = time.perf_counter()
             channels, moments = _render_run(mi_scene, integrator, passes, seed, run, names,
                                             bar, seeds=seeds[run])
+            run_seconds.append(round(time.perf_counter() - t_run, 4))
             if run == 0 and not np.any(channels["A"] > 0):
                 raise ShrefInputError("no object is visible from the camera (coverage is 0 "
                                       "in every pixel)", path)
@@ -617,6 +621,8 @@ def _render_moments(scene, path: Path, rendered: RenderedMap, *, basis_order: in
         "pixel_filter": "box",
         "variant": variant,
         "render_seconds": round(seconds, 4),
+        # per render: the first includes compiling the kernel, the second is warm
+        "run_seconds": run_seconds,
         "shref_version": __version__,
         "mitsuba_version": __import__("mitsuba").__version__,
         "channels": {
