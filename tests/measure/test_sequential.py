@@ -58,6 +58,9 @@ def test_auto_is_the_default_and_stops_when_decided():
     rec = m.sampling
     assert rec["rule"] == "auto" and rec["stopped"] == "decided" and rec["open"] == []
     assert rec["rounds"][0]["spp"] == START_SPP and rec["spp"] == m.render.metadata["spp"]
+    # the time budget's rate: the warm (second) render of the round, per spp
+    assert rec["rounds"][0]["warm_s_per_spp"] > 0
+    assert len(m.render.metadata["run_seconds"]) == 2
     answer = decide_measurement(m)
     assert all(r.status in ("met", "not_met") and not r.open for r in answer.rows)
 
