@@ -63,7 +63,8 @@ def test_bit_identical_json_across_processes(tmp_path):
 
 
 #: metrics.json keys that record when and how long, not what was measured
-_CLOCK_KEYS = ("created", "timing", "render_seconds")
+_CLOCK_KEYS = ("created", "timing", "render_seconds", "run_seconds", "elapsed_s", "sampling_s",
+               "round_s", "warm_s_per_spp")
 
 
 def _without_clocks(doc):
