@@ -129,6 +129,9 @@ class Control:
         ((K+1)², 3) float64: E/π coefficients (Â_l/π × the exact radiance SH of the
         rendered map) in shref's identity frame (Mitsuba world), index l(l+1)+m, so
         that G_K(n) = Σ_k exitant[k] Y_k(n).
+    dominant
+        (3,) unit world direction of the map's brightest node
+        (:func:`dominant_direction`), whose visibility is β of the shadowed control.
     """
 
     order: int
@@ -163,12 +166,6 @@ class Control:
 
         values = np.concatenate([self.exitant.T.ravel(), self.dominant])
         return mi.Float(np.ascontiguousarray(values, dtype=np.float32))
-
-    def to_json(self) -> dict:
-        """What a render records of its estimator (the coefficients follow from the map)."""
-        return {"estimator": "cv", "control_order": self.order,
-                "control": "kappa_K(n.w) = sum_{l<=K} Ahat_l (2l+1)/(4 pi^2) P_l(n.w); "
-                           "G_K(n) = order-K E/pi of the map's exact SH"}
 
 
 def dominant_direction(rendered) -> np.ndarray:
