@@ -21,6 +21,34 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("SHREF_SHARED_DATA", REPO.parent / "shared" / "data"))
 
 
+@pytest.fixture
+def make_fifo():
+    """``make_fifo(path)``: a FIFO at ``path`` whose write end is opened after 5 s if
+    something blocks reading it, so that a test of a refusal fails on its assertions
+    instead of hanging (the timers are cancelled at teardown)."""
+    import threading
+
+    timers = []
+
+    def make(path: Path) -> Path:
+        os.mkfifo(path)
+
+        def opener():
+            try:
+                os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+            except OSError:
+                pass  # no reader: nothing blocked
+        timer = threading.Timer(5.0, opener)
+        timer.daemon = True
+        timer.start()
+        timers.append(timer)
+        return path
+
+    yield make
+    for timer in timers:
+        timer.cancel()
+
+
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
     """The real HDR maps of ../shared/data (see its MANIFEST.md); skip when absent."""

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import threading
 
 import numpy as np
 import OpenEXR
@@ -217,38 +216,18 @@ def test_bad_ply_meshes_refused(tmp_path, capsys, faces, vertices, text):
     assert not (tmp_path / "r").exists() and not (tmp_path / "t").exists()
 
 
-def _unblock_later(fifo):
-    """If a reader blocks on ``fifo``, open its write end after 5 s so that the test fails
-    on the message instead of hanging."""
-    def opener():
-        try:
-            fd = os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
-            os.close(fd)
-        except OSError:
-            pass  # no reader: nothing blocked
-    t = threading.Timer(5.0, opener)
-    t.daemon = True
-    t.start()
-    return t
-
-
-def test_fifos_refused_not_read(tmp_path, capsys):
-    fifo = tmp_path / "map.exr"
-    os.mkfifo(fifo)
-    timer = _unblock_later(fifo)
-    try:
-        assert _project(fifo, tmp_path / "c.json") == 2
-        assert "not a regular file" in _error(capsys)
-        assert main(["gate", str(fifo)]) == 2
-        assert "not a regular file" in _error(capsys)
-        scene = tmp_path / "s.xml"
-        scene.write_text('<scene version="3.0.0"><shape type="ply">'
-                         '<string name="filename" value="map.exr"/></shape></scene>')
-        assert main(["render", str(scene), "--envmap", "builtin:constant", *RENDER,
-                     "-o", str(tmp_path / "r")]) == 2
-        assert "not a regular file" in _error(capsys)
-    finally:
-        timer.cancel()
+def test_fifos_refused_not_read(tmp_path, capsys, make_fifo):
+    fifo = make_fifo(tmp_path / "map.exr")
+    assert _project(fifo, tmp_path / "c.json") == 2
+    assert "not a regular file" in _error(capsys)
+    assert main(["gate", str(fifo)]) == 2
+    assert "not a regular file" in _error(capsys)
+    scene = tmp_path / "s.xml"
+    scene.write_text('<scene version="3.0.0"><shape type="ply">'
+                     '<string name="filename" value="map.exr"/></shape></scene>')
+    assert main(["render", str(scene), "--envmap", "builtin:constant", *RENDER,
+                 "-o", str(tmp_path / "r")]) == 2
+    assert "not a regular file" in _error(capsys)
 
 
 @pytest.mark.parametrize("estimator", ["plain", "cv"])

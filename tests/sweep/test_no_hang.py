@@ -25,7 +25,6 @@ import signal
 import sqlite3
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
@@ -39,43 +38,24 @@ SERIAL = ["--spp", "2", "--resolution", "8x8", "--orders", "0-2", "--models", "n
           "--occlusion", "none", "--no-progress"]
 
 
-def _unblock_later(fifo):
-    """If something blocks opening ``fifo``, open its write end after 5 s so that the test
-    fails on its assertions instead of hanging."""
-    def opener():
-        try:
-            os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
-        except OSError:
-            pass  # no reader: nothing blocked
-    t = threading.Timer(5.0, opener)
-    t.daemon = True
-    t.start()
-    return t
-
-
-def test_a_fifo_in_a_library_is_refused_never_opened(tmp_path, capsys):
+def test_a_fifo_in_a_library_is_refused_never_opened(tmp_path, capsys, make_fifo):
     from shref.errors import ShrefInputError
     from shref.sweep.maps import map_content_hash
 
     lib = tmp_path / "lib"
     lib.mkdir()
     write_map(lib / "a.exr", 1)
-    fifo = lib / "b.exr"
-    os.mkfifo(fifo)
-    timer = _unblock_later(fifo)
-    try:
-        for named in (lib, fifo):
-            t0 = time.monotonic()
-            assert main(["sweep", str(named), "-o", str(tmp_path / "s"), "--scheduler",
-                         "serial", *SERIAL]) == 2
-            assert time.monotonic() - t0 < 5  # refused, not unblocked by the timer
-            err = capsys.readouterr().err
-            assert f"{fifo}: is not a regular file (a FIFO" in err, err
-            assert not (tmp_path / "s").exists()  # before any work
-        with pytest.raises(ShrefInputError, match="not a regular file"):  # the worker's
-            map_content_hash(str(fifo))                                  # own guard
-    finally:
-        timer.cancel()
+    fifo = make_fifo(lib / "b.exr")
+    for named in (lib, fifo):
+        t0 = time.monotonic()
+        assert main(["sweep", str(named), "-o", str(tmp_path / "s"), "--scheduler",
+                     "serial", *SERIAL]) == 2
+        assert time.monotonic() - t0 < 5  # refused, not unblocked by the timer
+        err = capsys.readouterr().err
+        assert f"{fifo}: is not a regular file (a FIFO" in err, err
+        assert not (tmp_path / "s").exists()  # before any work
+    with pytest.raises(ShrefInputError, match="not a regular file"):  # the worker's
+        map_content_hash(str(fifo))                                  # own guard
 
 
 @pytest.mark.parametrize("argv, message", [
