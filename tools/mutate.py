@@ -136,6 +136,36 @@ MUTATIONS = [
         old="    if low >= 0:\n        return []",
         new="    if False:  # MUTATION\n        return []",
         tests=("tests/decide/test_one_decision.py",)),
+    # the cv estimator and sequential sampling (issue 20)
+    Mutation(
+        name="cv-kernel-weight",
+        description="the control kernel's Legendre weights 2 % off its exact integral's",
+        path="shref/reference/control.py",
+        old="return [float(a[l] * (2 * l + 1) / (4.0 * math.pi ** 2)) for l in range(order + 1)]",
+        new="return [float(1.02 * a[l] * (2 * l + 1) / (4.0 * math.pi ** 2))  # MUTATION\n"
+            "            for l in range(order + 1)]",
+        tests=("tests/reference/test_control.py",)),
+    Mutation(
+        name="cv-beta-one",
+        description="the shadowed control applied where the sun is blocked (beta = 1)",
+        path="shref/reference/control.py",
+        old="return dr.select(up & blocked, 0.0, 1.0)",
+        new="return dr.select(up & blocked, 1.0, 1.0)  # MUTATION",
+        tests=("tests/reference/test_control.py",)),
+    Mutation(
+        name="merge-drops-between-rounds",
+        description="pooled variance of merged rounds without the between-round term",
+        path="shref/reference/render.py",
+        old="pooled = pooled + (n / total) * (within + delta * delta)",
+        new="pooled = pooled + (n / total) * within  # MUTATION",
+        tests=("tests/measure/test_sequential.py",)),
+    Mutation(
+        name="auto-stops-at-once",
+        description="--spp auto stops after the first round whatever is open",
+        path="shref/measure/sequential.py",
+        old='    if not pending:\n        return None, "decided"',
+        new='    if True:  # MUTATION\n        return None, "decided"',
+        tests=("tests/measure/test_sequential.py",)),
 ]
 
 

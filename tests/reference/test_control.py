@@ -86,9 +86,13 @@ def test_cv_removes_most_of_the_variance(maps):
     the convex sphere under the sun disk map the control leaves 1/95 of it (measured;
     1/1200 under ``builtin:sunsky`` at 128²: the sun disk map's footprint term is larger),
     asserted 1/30; on the occlusion scene under ``builtin:sunsky`` the blocked light keeps
-    part of the shadowed variance (measured 1/21.9 at 128², 64 spp), asserted 1/5."""
+    part of the shadowed variance (measured 1/21.9 at 128², 64 spp), asserted 1/5; under
+    the sun disk map, where much of the scene is in the sun's shadow, β (the sun's
+    visibility) keeps the control out of the shadow: 1/1.6 measured (at 32² and 64²),
+    asserted below plain's (1/1.2), where β = 1 everywhere gave 9x plain's variance."""
     for scene, map_name, reference, factor in (("sphere", "sun", "unshadowed", 30.0),
-                                               ("occlusion", "sunsky", "shadowed", 5.0)):
+                                               ("occlusion", "sunsky", "shadowed", 5.0),
+                                               ("occlusion", "sun", "shadowed", 1.2)):
         kw = dict(spp=16, resolution=(64, 64), seed=5, cache=False, progress=False)
         plain = render_reference(scene, maps[map_name], estimator="plain", **kw)
         cv = render_reference(scene, maps[map_name], estimator="cv", **kw)
