@@ -38,7 +38,8 @@ import threading
 
 from distributed import WorkerPlugin
 
-__all__ = ["IgnoreInterrupts", "quiet_logging", "sigint_deferred", "start_forkserver"]
+__all__ = ["IgnoreInterrupts", "quiet_io_loop_errors", "quiet_logging", "sigint_deferred",
+           "start_forkserver"]
 
 
 @contextlib.contextmanager
@@ -74,6 +75,22 @@ def start_forkserver(environ: dict) -> None:
     finally:
         if main:
             signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
+def quiet_io_loop_errors():
+    """Within the block, the client's ``tornado.application`` logger (Dask's IO loop)
+    shows only critical messages: a Ctrl-C that lands inside one of Dask's synchronous
+    calls leaves a callback that fails on the loop thread and logs a traceback there
+    (``NameError ... 'future'`` in ``distributed.utils.sync``, seen about once in four
+    interrupts), after the sweep has already said in one line that it was interrupted."""
+    logger = logging.getLogger("tornado.application")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def quiet_logging() -> None:

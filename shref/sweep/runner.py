@@ -37,6 +37,7 @@ from ..envmap.library import expand_maps
 from ..envmap.load import BUILTIN_PREFIX
 from ..errors import ShrefInputError
 from ..measure.settings import RunSettings
+from ._interrupts import quiet_io_loop_errors
 from .database import SweepDatabase
 from .maps import map_content_hash, map_files, map_stat
 from .progress import SweepProgress, format_duration
@@ -300,6 +301,8 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
             bar = SweepProgress(len(tasks), to_measure=likely_new,
                                 workers=executor.workers if executor else 0,
                                 enabled=progress and executor is not None)
+            stack = contextlib.ExitStack()
+            stack.enter_context(quiet_io_loop_errors())
             try:
                 for result in decided:
                     _count_skip(result, db, outcome, bar)
@@ -322,6 +325,7 @@ def run_sweep(maps: Iterable[str], settings: RunSettings | Sequence[RunSettings]
                 raise SweepInterrupted(outcome) from None
             finally:
                 bar.close()
+                stack.close()
         outcome.wall_s = time.perf_counter() - t_start
         db.update_run(run_id, status="finished", finished_utc=_utc(), wall_s=outcome.wall_s,
                       **_counts(outcome))

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -190,7 +191,13 @@ def test_ctrl_c_of_a_local_sweep_is_one_line(tmp_path):
     text = proc.stdout.read()
     assert rc == 130, text
     assert "Traceback" not in text and "distributed." not in text, text
-    [line] = [x for x in text.splitlines() if x.startswith("shref")]
+    # a worker caught mid-render by the group's SIGINT logs Mitsuba's own one warning
+    # ("Received interrupt signal, winding down..", in ANSI colour; measured about once in
+    # four runs): colour codes removed, that line is not shref's
+    lines = [re.sub(r"\x1b\[[0-9;]*m", "", x) for x in text.splitlines()]
+    assert all(x.startswith("shref") or "Received interrupt signal" in x
+               for x in lines if x), text
+    [line] = [x for x in lines if x.startswith("shref")]
     db = SweepDatabase(out, readonly=True)
     n = len(db.tasks(status="done"))
     assert line == (f"shref: sweep interrupted: {n} of 8 tasks stored in {out / 'sweep.sqlite'}"
